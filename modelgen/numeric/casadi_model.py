@@ -1,0 +1,159 @@
+"""CasADi SX graphs of a reduced model: right-hand side, Jacobians, outputs.
+
+Two forms share one graph. The SI form has state x = [y; y'] in SI units, time
+t in seconds and p = [Omega (rad/s), parameters...]. The scaled form (the
+paper's dimensionless equations) has tau = omega_h t, x_bar = x / L (rates by
+L omega_h) and p_bar = [Omega / omega_h, parameters...]; its outputs are SI.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+
+from ..symbolic.reduce import ReducedModel
+from .to_casadi import SympyToCasadi
+
+FORMS = ("scaled", "si")
+FUNCTION_ROLES = ("rhs", "jac_x", "jac_p", "outputs")
+
+
+@dataclass(frozen=True)
+class OutputInfo:
+    name: str
+    kind: str
+    unit: str
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class CasadiModel:
+    """Numeric model: CasADi functions plus the metadata that explains their arguments."""
+
+    name: str
+    c_name: str
+    state_names: tuple[str, ...]
+    state_units: tuple[str, ...]
+    parameter_names: tuple[str, ...]
+    parameter_defaults: tuple[float, ...]
+    outputs: tuple[OutputInfo, ...]
+    functions: Mapping[str, ca.Function] = field(repr=False)
+    has_scaling: bool = True
+
+    @property
+    def n_states(self) -> int:
+        return len(self.state_names)
+
+    @property
+    def n_dof(self) -> int:
+        return len(self.state_names) // 2
+
+    def function_name(self, role: str, form: str = "scaled") -> str:
+        suffix = "" if form == "scaled" else "_si"
+        return f"{self.c_name}_{role}{suffix}"
+
+    def function(self, role: str, form: str = "scaled") -> ca.Function:
+        return self.functions[self.function_name(role, form)]
+
+    def parameter_vector(self, omega: float, values: Mapping[str, float] | None = None) -> np.ndarray:
+        """p = [Omega, parameters...] with defaults for parameters not given."""
+        p = np.array(self.parameter_defaults, dtype=float)
+        p[0] = omega
+        for name, value in (values or {}).items():
+            p[self.parameter_names.index(name)] = float(value)
+        return p
+
+    def output_index(self, name: str) -> int:
+        return [o.name for o in self.outputs].index(name)
+
+
+def c_identifier(name: str) -> str:
+    ident = re.sub(r"[^0-9A-Za-z_]", "_", name)
+    return ident if not ident[0].isdigit() else f"m_{ident}"
+
+
+def build_casadi_model(reduced: ReducedModel, instance_name: str | None = None) -> CasadiModel:
+    """Convert a reduced model into SX functions in both forms."""
+    spec = reduced.spec
+    name = instance_name or reduced.name
+    prefix = c_identifier(name)
+    n = reduced.dimension()
+    t = ca.SX.sym("t")
+    x = ca.SX.sym("x", 2 * n)
+    params = list(spec.parameters)
+    p = ca.SX.sym("p", 1 + len(params))
+    symbols = {spec.time: t, spec.omega: p[0]}
+    symbols.update({s: x[i] for i, s in enumerate(reduced.states)})
+    symbols.update({s: x[n + i] for i, s in enumerate(reduced.rates)})
+    symbols.update({s: p[1 + i] for i, s in enumerate(params)})
+    convert = SympyToCasadi(symbols, dict(spec.definitions))
+
+    accel = convert.vector(reduced.accelerations)
+    rhs_si = ca.vertcat(x[n:], accel)
+    info, exprs = [], []
+    for item in reduced.coordinates:
+        info.append(OutputInfo(item.name, item.kind, item.unit, item.description))
+        exprs.append(item.expr)
+    for item in reduced.coordinate_rates:
+        info.append(OutputInfo(item.name, item.kind, item.unit, item.description))
+        exprs.append(item.expr)
+    for item in reduced.outputs:
+        info.append(OutputInfo(item.name, item.kind, item.unit, item.description))
+        exprs.append(item.expr)
+    out_si = convert.vector(exprs)
+    omega_h = convert(spec.scaling.time_scale)
+    length = convert(spec.scaling.length_scale)
+
+    names = ["t", "x", "p"]
+    fns: dict[str, ca.Function] = {}
+
+    def add(role: str, form: str, expr) -> None:
+        fname = f"{prefix}_{role}" + ("" if form == "scaled" else "_si")
+        fns[fname] = ca.Function(fname, [t, x, p], [ca.cse(expr)], names, [role])
+
+    add("rhs", "si", rhs_si)
+    add("jac_x", "si", ca.jacobian(rhs_si, x))
+    add("jac_p", "si", ca.jacobian(rhs_si, p))
+    add("outputs", "si", out_si)
+
+    # Scaled form: call the SI graph on transformed arguments (inlined in SX).
+    rhs_fn = fns[f"{prefix}_rhs_si"]
+    out_fn = fns[f"{prefix}_outputs_si"]
+    state_scale = ca.vertcat(ca.repmat(length, n, 1), ca.repmat(length * omega_h, n, 1))
+    t_si = t / omega_h
+    x_si = x * state_scale
+    p_si = ca.vertcat(p[0] * omega_h, p[1:])
+    rate_scale = ca.vertcat(ca.repmat(length * omega_h, n, 1), ca.repmat(length * omega_h**2, n, 1))
+    rhs_scaled = rhs_fn(t_si, x_si, p_si) / rate_scale
+    add("rhs", "scaled", rhs_scaled)
+    add("jac_x", "scaled", ca.jacobian(rhs_scaled, x))
+    add("jac_p", "scaled", ca.jacobian(rhs_scaled, p))
+    add("outputs", "scaled", out_fn(t_si, x_si, p_si))
+    scales = f"{prefix}_scales"
+    fns[scales] = ca.Function(scales, [p], [ca.vertcat(omega_h, length)], ["p"], ["scales"])
+
+    defaults = [1.0] + [float(spec.parameter_values[s.name]) for s in params]
+    state_names = tuple(reduced.state_names) + tuple(f"{s}_dot" for s in reduced.state_names)
+    return CasadiModel(
+        name=name,
+        c_name=prefix,
+        state_names=state_names,
+        state_units=tuple(reduced.state_units) + tuple(f"{u}/s" if u else "" for u in reduced.state_units),
+        parameter_names=("Omega",) + tuple(s.name for s in params),
+        parameter_defaults=tuple(defaults),
+        outputs=tuple(info),
+        functions=MappingProxyType(fns),
+        has_scaling=not spec.scaling.is_identity,
+    )
+
+
+def all_function_names(model: CasadiModel) -> list[str]:
+    """Names in a fixed order (the order of the generated C file)."""
+    names = [model.function_name(role, form) for form in FORMS for role in FUNCTION_ROLES]
+    return names + [f"{model.c_name}_scales"]

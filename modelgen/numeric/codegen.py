@@ -1,0 +1,245 @@
+"""Generate C for a CasADi model, compile it, cache it and load it back.
+
+One translation unit per model instance holds every function (both forms).
+Generation is deterministic: the same model gives the same bytes. Compiled
+libraries are cached by a hash of the C source, the CasADi version, the
+compiler and its flags, and are written under a temporary name and moved into
+place with ``os.replace``, so concurrent processes never load a partial file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping
+
+import casadi as ca
+import numpy as np
+
+from ..errors import BuildError
+from .casadi_model import CasadiModel, all_function_names
+
+COMPILE_FLAGS = ("-O3", "-march=native", "-fPIC", "-shared")
+TEMPLATE_DIR = Path(__file__).with_name("templates")
+
+
+@dataclass(frozen=True)
+class GeneratedSource:
+    """The C files of one model, as bytes by file name."""
+
+    model: CasadiModel
+    files: Mapping[str, bytes] = field(repr=False)
+
+    @property
+    def source_name(self) -> str:
+        return f"{self.model.c_name}.c"
+
+    def write(self, directory: str | Path) -> list[Path]:
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        written = []
+        for name, content in self.files.items():
+            target = directory / name
+            _atomic_write(target, content)
+            written.append(target)
+        return written
+
+    def stale_files(self, directory: str | Path) -> list[str]:
+        """Files in ``directory`` that are missing or differ from this generation."""
+        directory = Path(directory)
+        stale = []
+        for name, content in self.files.items():
+            target = directory / name
+            if not target.exists() or target.read_bytes() != content:
+                stale.append(name)
+        return stale
+
+
+def generate_source(model: CasadiModel) -> GeneratedSource:
+    """C source and header of every model function, plus the stand-alone example."""
+    with tempfile.TemporaryDirectory() as tmp:
+        generator = ca.CodeGenerator(f"{model.c_name}.c", {"with_header": True})
+        for name in all_function_names(model):
+            generator.add(model.functions[name])
+        generator.generate(tmp + os.sep)
+        files = {
+            f"{model.c_name}.c": Path(tmp, f"{model.c_name}.c").read_bytes(),
+            f"{model.c_name}.h": Path(tmp, f"{model.c_name}.h").read_bytes(),
+        }
+    files["model_info.h"] = _model_info_header(model).encode()
+    files["main.c"] = _render("main.c", model).encode()
+    files["Makefile"] = _render("Makefile", model).encode()
+    return GeneratedSource(model, files)
+
+
+def _render(template: str, model: CasadiModel) -> str:
+    text = (TEMPLATE_DIR / template).read_text()
+    first_mesh = next((o.name for o in model.outputs if o.kind == "mesh"), model.outputs[0].name)
+    replacements = {
+        "@PREFIX@": model.c_name,
+        "@MODEL@": model.name,
+        "@WATCH_INDEX@": str(model.output_index(first_mesh)),
+        "@WATCH_NAME@": first_mesh,
+    }
+    for key, value in replacements.items():
+        text = text.replace(key, value)
+    return text
+
+
+def _c_string_list(items) -> str:
+    return ", ".join(f'"{item}"' for item in items)
+
+
+def _model_info_header(model: CasadiModel) -> str:
+    guard = f"{model.c_name.upper()}_MODEL_INFO_H"
+    defaults = ", ".join(repr(float(v)) for v in model.parameter_defaults)
+    lines = [
+        f"/* Model '{model.name}': argument layout of the generated functions (written by modelgen). */",
+        f"#ifndef {guard}",
+        f"#define {guard}",
+        "",
+        "/* Every function takes (t, x, p): t time, x the state, p the parameters.",
+        " * Scaled form (no suffix): tau = omega_h t, x / L, p[0] = Omega / omega_h.",
+        " * SI form (suffix _si): t in s, SI state, p[0] = Omega in rad/s.",
+        " * <prefix>_scales(p) returns [omega_h, L]. */",
+        f"#define MODEL_N_STATES {model.n_states}",
+        f"#define MODEL_N_PARAMS {len(model.parameter_names)}",
+        f"#define MODEL_N_OUTPUTS {len(model.outputs)}",
+        f"static const char *model_state_names[] = {{{_c_string_list(model.state_names)}}};",
+        f"static const char *model_parameter_names[] = {{{_c_string_list(model.parameter_names)}}};",
+        f"static const char *model_output_names[] = {{{_c_string_list(o.name for o in model.outputs)}}};",
+        f"static const double model_parameter_defaults[] = {{{defaults}}};",
+        "",
+        f"#endif /* {guard} */",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def _atomic_write(target: Path, content: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(content)
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+# --------------------------------------------------------------------------- compiling
+
+
+def find_compiler() -> str | None:
+    """The system C compiler: $CC, then cc, gcc, clang."""
+    for candidate in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if candidate and shutil.which(candidate):
+            return shutil.which(candidate)
+    return None
+
+
+def cache_dir() -> Path:
+    root = os.environ.get("MODELGEN_CACHE_DIR")
+    if root:
+        return Path(root)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "modelgen"
+
+
+def _compiler_identity(compiler: str) -> str:
+    try:
+        version = subprocess.run([compiler, "--version"], capture_output=True, text=True, timeout=30).stdout
+    except (OSError, subprocess.SubprocessError):
+        version = ""
+    return version.splitlines()[0] if version else compiler
+
+
+def _cpu_identity() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor()
+
+
+def build_key(source: bytes, compiler: str, flags: tuple[str, ...]) -> str:
+    digest = hashlib.sha256()
+    for part in (source, ca.__version__.encode(), _compiler_identity(compiler).encode(),
+                 " ".join(flags).encode(), platform.machine().encode(), _cpu_identity().encode()):
+        digest.update(part)
+        digest.update(b"\0")
+    return digest.hexdigest()[:20]
+
+
+def compile_library(generated: GeneratedSource, flags: tuple[str, ...] = COMPILE_FLAGS,
+                    compiler: str | None = None) -> Path:
+    """Compile (or reuse from the cache) the shared library of a generated model."""
+    compiler = compiler or find_compiler()
+    if compiler is None:
+        raise BuildError("no C compiler found (set CC or install gcc)")
+    source = generated.files[generated.source_name]
+    key = build_key(source, compiler, flags)
+    directory = cache_dir()
+    directory.mkdir(parents=True, exist_ok=True)
+    suffix = ".dylib" if sys.platform == "darwin" else ".so"
+    library = directory / f"lib{generated.model.c_name}-{key}{suffix}"
+    if library.exists():
+        return library
+    with tempfile.TemporaryDirectory(dir=directory) as tmp:
+        src = Path(tmp) / generated.source_name
+        src.write_bytes(source)
+        out = Path(tmp) / library.name
+        command = [compiler, *flags, str(src), "-o", str(out), "-lm"]
+        result = subprocess.run(command, capture_output=True, text=True)
+        if result.returncode != 0:
+            first = (result.stderr.strip().splitlines() or ["(no message)"])[0]
+            raise BuildError(f"compiling {generated.source_name} failed: {first}")
+        os.replace(out, library)
+    return library
+
+
+@dataclass(frozen=True)
+class LoadedModel:
+    """Model functions ready to evaluate, from compiled C or the CasADi virtual machine."""
+
+    model: CasadiModel
+    backend: str
+    library: Path | None
+    functions: Mapping[str, ca.Function] = field(repr=False)
+
+    def function(self, role: str, form: str = "scaled") -> ca.Function:
+        return self.functions[self.model.function_name(role, form)]
+
+    def evaluate(self, role: str, t: float, x, p, form: str = "scaled") -> np.ndarray:
+        return np.array(self.function(role, form)(t, x, p), dtype=float)
+
+    def scales(self, p) -> tuple[float, float]:
+        omega_h, length = np.array(self.functions[f"{self.model.c_name}_scales"](p), dtype=float).ravel()
+        return float(omega_h), float(length)
+
+
+def virtual_machine(model: CasadiModel) -> LoadedModel:
+    """The SX functions themselves, evaluated by CasADi's virtual machine."""
+    return LoadedModel(model, "vm", None, model.functions)
+
+
+def load_compiled(model: CasadiModel, flags: tuple[str, ...] = COMPILE_FLAGS, warn=None) -> LoadedModel:
+    """Compiled functions, or the virtual machine with a warning when no compiler exists."""
+    if find_compiler() is None:
+        message = "warning: no C compiler found; using the CasADi virtual machine (slower)"
+        (warn or (lambda m: print(m, file=sys.stderr)))(message)
+        return virtual_machine(model)
+    generated = generate_source(model)
+    library = compile_library(generated, flags)
+    functions = {name: ca.external(name, str(library)) for name in all_function_names(model)}
+    return LoadedModel(model, "c", library, functions)

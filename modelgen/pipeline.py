@@ -1,0 +1,133 @@
+"""The pipeline in one place: model source -> SymbolicModel -> ReducedModel -> CasadiModel -> loaded functions.
+
+A *model reference* is a built-in name (``modelgen models``), a topology file
+(``.toml``) or a Python file (``.py``) that defines ``MODEL``: a
+:class:`~modelgen.symbolic.models.ModelDefinition` or a
+:class:`~modelgen.symbolic.lagrangian.LagrangianSpec`.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+from typing import Mapping
+
+from .errors import ModelDefinitionError
+from .numeric.casadi_model import CasadiModel, build_casadi_model
+from .numeric.codegen import LoadedModel, load_compiled, virtual_machine
+from .params import ParameterTable, ParameterValues, Value, load_parameter_file
+from .symbolic.derive import derive
+from .symbolic.lagrangian import LagrangianSpec, SymbolicModel
+from .symbolic.models import ModelDefinition, get_builtin
+from .symbolic.reduce import ReducedModel, reduce, time_averaged
+
+
+def resolve_definition(reference: str) -> ModelDefinition:
+    """Find a model definition by built-in name or file path."""
+    path = Path(reference)
+    if reference.endswith(".toml"):
+        from .symbolic.topology_file import load_topology_definition
+
+        return load_topology_definition(path)
+    if reference.endswith(".py"):
+        return _load_python_model(path)
+    return get_builtin(reference)
+
+
+def _load_python_model(path: Path) -> ModelDefinition:
+    if not path.exists():
+        raise ModelDefinitionError(f"{path}: no such file")
+    spec = importlib.util.spec_from_file_location(f"modelgen_user_{path.stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    try:
+        spec.loader.exec_module(module)
+    except Exception as exc:  # a user's file can fail in any way; report it in one line
+        raise ModelDefinitionError(f"{path}: {type(exc).__name__}: {exc}") from None
+    model = getattr(module, "MODEL", None)
+    if isinstance(model, ModelDefinition):
+        return model
+    if isinstance(model, LagrangianSpec):
+        return definition_from_lagrangian(model)
+    raise ModelDefinitionError(f"{path}: define MODEL as a LagrangianSpec or a ModelDefinition")
+
+
+def definition_from_lagrangian(spec: LagrangianSpec, summary: str = "user Lagrangian model") -> ModelDefinition:
+    """Wrap a fixed Lagrangian so its parameter values can still be overridden."""
+    from .params import Parameter
+
+    table = ParameterTable(
+        tuple(Parameter(s.name, spec.parameter_values[s.name], "", "user parameter") for s in spec.parameters),
+        model=spec.name,
+    )
+
+    def build(values: ParameterValues) -> LagrangianSpec:
+        from dataclasses import replace
+
+        return replace(spec, parameter_values={s.name: float(values[s.name]) for s in spec.parameters})
+
+    return ModelDefinition(spec.name, summary, table, build)
+
+
+@dataclass(frozen=True)
+class Model:
+    """One model instance with resolved parameters; each stage is computed once, on demand."""
+
+    definition: ModelDefinition
+    values: ParameterValues
+
+    @property
+    def name(self) -> str:
+        return self.definition.instance_name(self.values)
+
+    @cached_property
+    def spec(self) -> LagrangianSpec:
+        return self.definition.build(self.values)
+
+    @cached_property
+    def symbolic(self) -> SymbolicModel:
+        return derive(self.spec)
+
+    @cached_property
+    def reduced(self) -> ReducedModel:
+        return reduce(self.symbolic)
+
+    @cached_property
+    def casadi(self) -> CasadiModel:
+        return build_casadi_model(self.reduced, self.name)
+
+    @cached_property
+    def mean_casadi(self) -> CasadiModel:
+        """Time-averaged model (mean mesh stiffness), clearances kept: for statics."""
+        return build_casadi_model(time_averaged(self.reduced), self.name + "-mean")
+
+    @cached_property
+    def linear_casadi(self) -> CasadiModel:
+        """Time-averaged, in-contact model: linear, for natural frequencies and modes."""
+        return build_casadi_model(time_averaged(self.reduced, contact_everywhere=True), self.name + "-linear")
+
+    def compiled(self, warn=None) -> LoadedModel:
+        """Generated C, compiled and loaded (virtual machine if there is no compiler)."""
+        return load_compiled(self.casadi, warn=warn)
+
+    def vm(self) -> LoadedModel:
+        return virtual_machine(self.casadi)
+
+    def parameters(self) -> dict[str, float]:
+        """Numeric parameter values by name, as the generated functions take them."""
+        return {s.name: self.spec.parameter_values[s.name] for s in self.spec.parameters}
+
+
+def load_model(
+    reference: str,
+    overrides: Mapping[str, Value] | None = None,
+    parameter_file: str | Path | None = None,
+) -> Model:
+    """Resolve a model reference and its parameters (file first, then overrides)."""
+    definition = resolve_definition(reference)
+    merged: dict[str, Value] = {}
+    if parameter_file is not None:
+        merged.update(load_parameter_file(parameter_file))
+    merged.update(overrides or {})
+    return Model(definition, definition.table.resolve(merged))
