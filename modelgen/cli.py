@@ -1,0 +1,228 @@
+"""Command line: a thin layer over the Python API (``modelgen --help``)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+from .errors import ModelgenError
+from .params import parse_assignments
+
+
+def _add_model_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("model", help="built-in model name, topology file (.toml) or Python file (.py)")
+    parser.add_argument("--set", dest="assignments", action="append", default=[], metavar="NAME=VALUE",
+                        help="override a parameter (repeatable)")
+    parser.add_argument("--params", dest="parameter_file", metavar="FILE.toml", help="parameter overrides file")
+    parser.add_argument("--json", action="store_true", help="print JSON instead of text")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="modelgen", description=__doc__.split("(")[0].strip())
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("models", help="list the built-in models")
+    p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("params", help="list a model's parameters with units and defaults")
+    _add_model_options(p)
+    p.add_argument("--toml", action="store_true", help="print as a parameter file for --params")
+
+    p = sub.add_parser("derive", help="equations of motion, relative coordinates, dependencies")
+    _add_model_options(p)
+    p.add_argument("--latex", action="store_true", help="print the equations as LaTeX")
+    p.add_argument("--reduced", action="store_true", help="also print the reduced equations")
+
+    p = sub.add_parser("modes", help="natural frequencies and mode shapes (in contact, mean stiffness)")
+    _add_model_options(p)
+
+    p = sub.add_parser("static", help="static mesh forces, load share and deflections")
+    _add_model_options(p)
+    p.add_argument("--dimensionless", action="store_true", help="deflections divided by the length scale")
+
+    p = sub.add_parser("codegen", help="write the generated C (and a stand-alone example) for a model")
+    _add_model_options(p)
+    p.add_argument("--out", metavar="DIR", help="output directory (default generated/<model instance>)")
+    p.add_argument("--check", action="store_true", help="only compare with DIR; exit 1 if stale")
+    p.add_argument("--build", action="store_true", help="also compile into the cache and load it")
+
+    p = sub.add_parser("report", help="derive, reduce, compile, statics and modes of a model in one go")
+    _add_model_options(p)
+    return parser
+
+
+def _model(args):
+    from .pipeline import load_model
+
+    return load_model(args.model, parse_assignments(args.assignments), args.parameter_file)
+
+
+def _emit(args, data: dict, text: str) -> None:
+    print(json.dumps(data, indent=2) if args.json else text)
+
+
+def cmd_models(args) -> int:
+    from .symbolic.models import BUILTIN
+
+    data = {"models": [{"name": d.name, "summary": d.summary} for d in BUILTIN.values()]}
+    text = "\n".join(f"{d.name:<22} {d.summary}" for d in BUILTIN.values())
+    text += "\n\nA topology file (.toml) or a Python file defining MODEL (.py) works wherever a name does."
+    _emit(args, data, text)
+    return 0
+
+
+def cmd_params(args) -> int:
+    model = _model(args)
+    rows = []
+    for p in model.definition.table:
+        value = model.values[p.name]
+        rows.append({
+            "name": p.name, "value": value, "default": p.default, "unit": p.unit, "kind": p.kind,
+            "inherits": p.inherits, "choices": list(p.choices), "description": p.description,
+            "set": model.values.is_set(p.name),
+        })
+    if args.toml:
+        lines = [f"# parameters of {model.name}"]
+        for row in rows:
+            value = f'"{row["value"]}"' if isinstance(row["value"], str) else repr(row["value"])
+            lines.append(f"{row['name']} = {value}  # {row['unit']} {row['description']}".rstrip())
+        print("\n".join(lines))
+        return 0
+    lines = [f"parameters of {model.name}:", f"{'name':<16} {'value':>12} {'unit':<8} description"]
+    for row in rows:
+        value = row["value"] if isinstance(row["value"], str) else f"{row['value']:g}"
+        extra = f" (follows {row['inherits']})" if row["inherits"] and not row["set"] else ""
+        choices = f" [{'|'.join(row['choices'])}]" if row["choices"] else ""
+        lines.append(f"{row['name']:<16} {value:>12} {row['unit']:<8} {row['description']}{choices}{extra}")
+    _emit(args, {"model": model.name, "parameters": rows}, "\n".join(lines))
+    return 0
+
+
+def cmd_derive(args) -> int:
+    from .reporting import derive_data, derive_text
+
+    model = _model(args)
+    if args.json:
+        print(json.dumps(derive_data(model), indent=2))
+    else:
+        print(derive_text(model, latex=args.latex, show_reduced=args.reduced))
+    return 0
+
+
+def _linear_models(model):
+    from .numeric.codegen import virtual_machine
+
+    # Linear analysis needs a handful of evaluations: the virtual machine is faster than compiling.
+    return virtual_machine(model.mean_casadi), virtual_machine(model.linear_casadi)
+
+
+def cmd_modes(args) -> int:
+    from .linear import natural_modes
+    from .reporting import modes_data, modes_text
+
+    model = _model(args)
+    _, linear = _linear_models(model)
+    result = natural_modes(linear, linear.model.parameter_vector(0.0), len(model.reduced.rigid_body_modes))
+    _emit(args, modes_data(model, result), modes_text(model, result))
+    return 0
+
+
+def cmd_static(args) -> int:
+    from .linear import static_equilibrium
+    from .reporting import static_data, static_text
+
+    model = _model(args)
+    mean, linear = _linear_models(model)
+    result = static_equilibrium(mean, linear, mean.model.parameter_vector(0.0))
+    _emit(args, static_data(model, result, args.dimensionless), static_text(model, result, args.dimensionless))
+    return 0
+
+
+def cmd_codegen(args) -> int:
+    from .numeric.codegen import generate_source, load_compiled
+
+    model = _model(args)
+    generated = generate_source(model.casadi)
+    out = Path(args.out) if args.out else Path("generated") / model.name
+    data = {"model": model.name, "directory": str(out), "files": sorted(generated.files)}
+    if args.check:
+        stale = generated.stale_files(out)
+        data["stale"] = stale
+        _emit(args, data, f"{out}: stale: {', '.join(stale)}" if stale else f"{out}: up to date")
+        return 1 if stale else 0
+    written = generated.write(out)
+    text = [f"wrote {len(written)} files to {out}/: {', '.join(sorted(generated.files))}",
+            f"stand-alone example: make -C {out} && {out}/simulate 1000 20"]
+    if args.build:
+        loaded = load_compiled(model.casadi, warn=lambda m: print(m, file=sys.stderr))
+        data["backend"] = loaded.backend
+        data["library"] = str(loaded.library) if loaded.library else None
+        text.append(f"compiled and loaded: {loaded.library}" if loaded.library else "using the CasADi virtual machine")
+    _emit(args, data, "\n".join(text))
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .linear import natural_modes, static_equilibrium
+    from .numeric.codegen import generate_source, load_compiled
+    from .reporting import derive_data, derive_text, modes_data, modes_text, static_data, static_text
+
+    model = _model(args)
+    progress = (lambda m: None) if args.json else (lambda m: print(f"[modelgen] {m}", file=sys.stderr))
+    progress("deriving and reducing the equations")
+    derived = derive_data(model)
+    mean, linear = _linear_models(model)
+    progress("static equilibrium and natural modes")
+    p = mean.model.parameter_vector(0.0)
+    static = static_equilibrium(mean, linear, p)
+    modes = natural_modes(linear, p, len(model.reduced.rigid_body_modes))
+    progress("generating and compiling C")
+    generated = generate_source(model.casadi)
+    loaded = load_compiled(model.casadi, warn=lambda m: print(m, file=sys.stderr))
+    data = {
+        "derive": derived,
+        "static": static_data(model, static),
+        "modes": modes_data(model, modes),
+        "codegen": {"files": sorted(generated.files), "backend": loaded.backend,
+                    "library": str(loaded.library) if loaded.library else None},
+    }
+    text = "\n\n".join([
+        derive_text(model),
+        static_text(model, static),
+        modes_text(model, modes),
+        f"compiled C ({loaded.backend}): {loaded.library or 'virtual machine'}",
+    ])
+    _emit(args, data, text)
+    return 0
+
+
+COMMANDS = {
+    "models": cmd_models, "params": cmd_params, "derive": cmd_derive, "modes": cmd_modes,
+    "static": cmd_static, "codegen": cmd_codegen, "report": cmd_report,
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except ModelgenError as exc:
+        print(f"modelgen: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("modelgen: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # last resort: one line, traceback only on request
+        if os.environ.get("MODELGEN_DEBUG"):
+            raise
+        print(f"modelgen: internal error: {type(exc).__name__}: {exc} (set MODELGEN_DEBUG=1 for a traceback)",
+              file=sys.stderr)
+        return 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,149 @@
+"""Plain-text, LaTeX and JSON renderings of derivation and linear-analysis results."""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from .linear import ModesResult, StaticResult
+from .pipeline import Model
+
+
+def _latex_names(model: Model) -> dict:
+    spec = model.spec
+    names = {}
+    for q, v, a, tex in zip(spec.coordinates, spec.velocities, model.symbolic.accelerations,
+                            spec.coordinate_latex or [sp.latex(q) for q in spec.coordinates]):
+        names[q] = tex
+        names[v] = rf"\dot{{{tex}}}"
+        names[a] = rf"\ddot{{{tex}}}"
+    return names
+
+
+def derive_data(model: Model) -> dict:
+    """Everything ``modelgen derive`` reports, as JSON-ready data."""
+    spec, symbolic, reduced = model.spec, model.symbolic, model.reduced
+    return {
+        "model": model.name,
+        "physical_coordinates": [q.name for q in spec.coordinates],
+        "equations": [f"{sp.sstr(e.lhs)} = {sp.sstr(e.rhs)}" for e in symbolic.equations()],
+        "definitions": {sp.sstr(k): sp.sstr(v) for k, v in spec.definitions},
+        "relative_coordinates": {c.name: sp.sstr(c.expr) for c in spec.relative_coordinates},
+        "coordinate_rank": reduced.coordinate_rank,
+        "independent_coordinates": list(reduced.state_names),
+        "dependencies": [d.equation() for d in reduced.dependencies],
+        "rigid_body_modes": len(reduced.rigid_body_modes),
+        "rigid_body_mode_shapes": [
+            {q.name: sp.sstr(v) for q, v in zip(spec.coordinates, shape)} for shape in reduced.rigid_body_modes
+        ],
+        "reduced_equations": {
+            f"{s.name}_ddot": sp.sstr(a) for s, a in zip(reduced.states, reduced.accelerations)
+        },
+        "scaling": {
+            "time_scale": sp.sstr(spec.scaling.time_scale),
+            "time_note": spec.scaling.time_note,
+            "length_scale": sp.sstr(spec.scaling.length_scale),
+            "length_note": spec.scaling.length_note,
+        },
+        "notes": list(spec.notes),
+    }
+
+
+def derive_text(model: Model, latex: bool = False, show_reduced: bool = False) -> str:
+    data = derive_data(model)
+    spec, symbolic, reduced = model.spec, model.symbolic, model.reduced
+    lines = [f"model {model.name}", ""]
+    lines.append(f"physical coordinates: {', '.join(data['physical_coordinates'])}")
+    lines.append("governing equations (physical coordinates):")
+    if latex:
+        names = _latex_names(model)
+        lines.append(r"\begin{align}")
+        rows = [f"  {sp.latex(e.lhs, symbol_names=names)} &= {sp.latex(e.rhs, symbol_names=names)}"
+                for e in symbolic.equations()]
+        lines.append(" \\\\\n".join(rows))
+        lines.append(r"\end{align}")
+    else:
+        lines += [f"  {eq}" for eq in data["equations"]]
+    if data["definitions"]:
+        lines.append("where")
+        for key, value in data["definitions"].items():
+            lines.append(f"  {key} = {value}")
+    if spec.relative_coordinates:
+        lines += ["", "relative coordinates (derived from the topology):"]
+        lines += [f"  {name} = {expr}" for name, expr in data["relative_coordinates"].items()]
+        lines.append(
+            f"rank analysis: {len(spec.relative_coordinates)} relative coordinates of rank "
+            f"{reduced.coordinate_rank} in {len(spec.coordinates)} physical coordinates"
+        )
+        lines.append(f"rigid-body modes: {data['rigid_body_modes']}")
+        for shape in data["rigid_body_mode_shapes"]:
+            lines.append("  " + ", ".join(f"{k} : {v}" for k, v in shape.items()))
+        lines.append(f"independent coordinates: {', '.join(data['independent_coordinates'])}")
+        if data["dependencies"]:
+            lines.append("dependencies:")
+            lines += [f"  {d}" for d in data["dependencies"]]
+        else:
+            lines.append("dependencies: none")
+    if show_reduced:
+        lines += ["", "reduced equations:"]
+        lines += [f"  {k} = {v}" for k, v in data["reduced_equations"].items()]
+    if not spec.scaling.is_identity:
+        lines += ["", "dimensionless form:",
+                  f"  tau = omega_h t, omega_h = {data['scaling']['time_scale']}",
+                  f"    ({data['scaling']['time_note']})",
+                  f"  lengths / L, L = {data['scaling']['length_scale']} ({data['scaling']['length_note']})"]
+    if data["notes"]:
+        lines += ["", *[f"note: {n}" for n in data["notes"]]]
+    return "\n".join(lines)
+
+
+def modes_data(model: Model, result: ModesResult) -> dict:
+    return {
+        "model": model.name,
+        "frequencies_hz": [float(f) for f in result.frequencies_hz],
+        "damping_ratios": [float(z) for z in result.damping_ratios],
+        "rigid_body_modes": result.rigid_body_modes,
+        "mode_shapes": [
+            dict(zip(result.coordinate_names, map(float, shape))) for shape in result.shapes
+        ],
+        "linearisation": "all meshes in contact, mean mesh stiffness",
+    }
+
+
+def modes_text(model: Model, result: ModesResult) -> str:
+    names = result.coordinate_names
+    lines = [
+        f"model {model.name}: natural modes of the in-contact, mean-stiffness linearisation",
+        f"rigid-body modes excluded: {result.rigid_body_modes}",
+        "",
+        f"{'mode':>4} {'f [Hz]':>12} {'zeta':>8}  shape (max |entry| = 1): " + " ".join(f"{n:>7}" for n in names),
+    ]
+    for k, (f, z, shape) in enumerate(zip(result.frequencies_hz, result.damping_ratios, result.shapes), 1):
+        lines.append(f"{k:>4} {f:12.3f} {z:8.4f}  {'':26}" + " ".join(f"{v:7.3f}" for v in shape))
+    return "\n".join(lines)
+
+
+def static_data(model: Model, result: StaticResult, dimensionless: bool = False) -> dict:
+    scale = result.length_scale if dimensionless else 1.0
+    return {
+        "model": model.name,
+        "mesh_names": list(result.mesh_names),
+        "mesh_force_n": list(result.mesh_force_n),
+        "load_share": list(result.load_share),
+        "nominal_mesh_force_n": result.nominal_mesh_force_n,
+        "deflections": {k: v / scale for k, v in result.coordinates.items()},
+        "deflection_unit": "dimensionless (divided by L)" if dimensionless else "m",
+        "length_scale_m": result.length_scale,
+    }
+
+
+def static_text(model: Model, result: StaticResult, dimensionless: bool = False) -> str:
+    data = static_data(model, result, dimensionless)
+    lines = [f"model {model.name}: static equilibrium under the mean loads (mean mesh stiffness)", ""]
+    lines.append(f"{'mesh':>8} {'force [N]':>12} {'share':>8}")
+    for name, force, share in zip(result.mesh_names, result.mesh_force_n, result.load_share):
+        lines.append(f"{name:>8} {force:12.4f} {share:8.4f}")
+    if result.mesh_names:
+        lines.append(f"nominal (equal-share) mesh force: {result.nominal_mesh_force_n:.4f} N")
+    lines += ["", f"static deflections [{data['deflection_unit']}]:"]
+    lines += [f"  {k:>8} = {v:.6e}" for k, v in data["deflections"].items()]
+    return "\n".join(lines)

@@ -1,0 +1,45 @@
+"""Canonical model fixtures shared by many tests (built once per session)."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from modelgen.pipeline import Model, load_model
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _isolated_cache(tmp_path_factory):
+    """Compiled libraries go to a per-session cache, never the user's."""
+    os.environ["MODELGEN_CACHE_DIR"] = str(tmp_path_factory.mktemp("modelgen-cache"))
+
+
+@pytest.fixture(scope="session")
+def seed_case_1() -> Model:
+    return load_model("double-mesh-helical", {"case": "I"})
+
+
+@pytest.fixture(scope="session")
+def seed_case_2() -> Model:
+    return load_model("double-mesh-helical", {"case": "II"})
+
+
+@pytest.fixture(scope="session")
+def helical_pair() -> Model:
+    return load_model("helical-pair")
+
+
+@pytest.fixture(scope="session")
+def spur_pair() -> Model:
+    return load_model("spur-pair")
+
+
+@pytest.fixture(scope="session")
+def duffing() -> Model:
+    return load_model("duffing")
+
+
+@pytest.fixture(scope="session")
+def clearance() -> Model:
+    return load_model("clearance-oscillator")
