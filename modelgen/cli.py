@@ -119,13 +119,21 @@ def _linear_models(model):
     return virtual_machine(model.mean_casadi), virtual_machine(model.linear_casadi)
 
 
+def _modes(model, static=None):
+    from .linear import natural_modes, static_equilibrium
+
+    mean, linear = _linear_models(model)
+    p = linear.model.parameter_vector(0.0)
+    if static is None:
+        static = static_equilibrium(mean, linear, p)
+    return natural_modes(linear, p, len(model.reduced.rigid_body_modes), about=static.state)
+
+
 def cmd_modes(args) -> int:
-    from .linear import natural_modes
     from .reporting import modes_data, modes_text
 
     model = _model(args)
-    _, linear = _linear_models(model)
-    result = natural_modes(linear, linear.model.parameter_vector(0.0), len(model.reduced.rigid_body_modes))
+    result = _modes(model)
     _emit(args, modes_data(model, result), modes_text(model, result))
     return 0
 
@@ -166,7 +174,7 @@ def cmd_codegen(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .linear import natural_modes, static_equilibrium
+    from .linear import static_equilibrium
     from .numeric.codegen import generate_source, load_compiled
     from .reporting import derive_data, derive_text, modes_data, modes_text, static_data, static_text
 
@@ -178,7 +186,7 @@ def cmd_report(args) -> int:
     progress("static equilibrium and natural modes")
     p = mean.model.parameter_vector(0.0)
     static = static_equilibrium(mean, linear, p)
-    modes = natural_modes(linear, p, len(model.reduced.rigid_body_modes))
+    modes = _modes(model, static)
     progress("generating and compiling C")
     generated = generate_source(model.casadi)
     loaded = load_compiled(model.casadi, warn=lambda m: print(m, file=sys.stderr))

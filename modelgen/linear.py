@@ -146,13 +146,19 @@ def _shift_into_contact(mean: LoadedModel, p: np.ndarray, y_linear: np.ndarray) 
     return np.linalg.lstsq(R, goal - base[coords], rcond=None)[0]
 
 
-def natural_modes(linear: LoadedModel, p: np.ndarray, rigid_body_modes: int = 0) -> ModesResult:
-    """Eigen-analysis of y'' = -K y - C y' + const (SI form)."""
+def natural_modes(linear: LoadedModel, p: np.ndarray, rigid_body_modes: int = 0,
+                  about: np.ndarray | None = None) -> ModesResult:
+    """Eigen-analysis of y'' = -K (y - y0) - C y' (SI form), linearised about ``about`` (SI y0).
+
+    For gear trains ``linear`` is the in-contact, mean-stiffness model, which is
+    affine, so the point does not matter; for other models pass the static state.
+    """
     n = _split(linear)
     p_si = np.array(p, dtype=float)
     omega_h, length = linear.scales(p)
     p_si[0] = p[0] * omega_h
-    jac = linear.evaluate("jac_x", 0.0, np.zeros(2 * n), p_si, form="si")
+    x0 = np.zeros(2 * n) if about is None else np.concatenate([about, np.zeros(n)])
+    jac = linear.evaluate("jac_x", 0.0, x0, p_si, form="si")
     K, C = -jac[n:, :n], -jac[n:, n:]
     eigenvalues, vectors = np.linalg.eig(K)
     if np.any(np.abs(eigenvalues.imag) > 1e-8 * np.abs(eigenvalues).max()):

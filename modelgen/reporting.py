@@ -105,14 +105,15 @@ def modes_data(model: Model, result: ModesResult) -> dict:
         "mode_shapes": [
             dict(zip(result.coordinate_names, map(float, shape))) for shape in result.shapes
         ],
-        "linearisation": "all meshes in contact, mean mesh stiffness",
+        "linearisation": "about the static equilibrium; all meshes in contact, mean mesh stiffness",
     }
 
 
 def modes_text(model: Model, result: ModesResult) -> str:
     names = result.coordinate_names
     lines = [
-        f"model {model.name}: natural modes of the in-contact, mean-stiffness linearisation",
+        f"model {model.name}: natural modes, linearised about the static equilibrium "
+        "(meshes in contact, mean stiffness)",
         f"rigid-body modes excluded: {result.rigid_body_modes}",
         "",
         f"{'mode':>4} {'f [Hz]':>12} {'zeta':>8}  shape (max |entry| = 1): " + " ".join(f"{n:>7}" for n in names),
@@ -138,12 +139,15 @@ def static_data(model: Model, result: StaticResult, dimensionless: bool = False)
 
 def static_text(model: Model, result: StaticResult, dimensionless: bool = False) -> str:
     data = static_data(model, result, dimensionless)
-    lines = [f"model {model.name}: static equilibrium under the mean loads (mean mesh stiffness)", ""]
-    lines.append(f"{'mesh':>8} {'force [N]':>12} {'share':>8}")
-    for name, force, share in zip(result.mesh_names, result.mesh_force_n, result.load_share):
-        lines.append(f"{name:>8} {force:12.4f} {share:8.4f}")
+    lines = [f"model {model.name}: static equilibrium under the period-averaged loads and stiffness", ""]
     if result.mesh_names:
+        lines.append(f"{'mesh':>8} {'force [N]':>12} {'share':>8}")
+        for name, force, share in zip(result.mesh_names, result.mesh_force_n, result.load_share):
+            lines.append(f"{name:>8} {force:12.4f} {share:8.4f}")
         lines.append(f"nominal (equal-share) mesh force: {result.nominal_mesh_force_n:.4f} N")
-    lines += ["", f"static deflections [{data['deflection_unit']}]:"]
-    lines += [f"  {k:>8} = {v:.6e}" for k, v in data["deflections"].items()]
+    units = {c.name: c.unit for c in model.reduced.coordinates}
+    lines += ["", "static deflections:"]
+    for name, value in data["deflections"].items():
+        unit = "(/L)" if dimensionless else units.get(name, "")
+        lines.append(f"  {name:>8} = {value:.6e} {unit}".rstrip())
     return "\n".join(lines)

@@ -157,11 +157,6 @@ def topology_to_lagrangian(
         ),
         length_note=f"half backlash of mesh '{first.name}'",
     )
-    kappas = []
-    for mesh in top.meshes:
-        if mesh.kappa not in kappas:
-            kappas.append(mesh.kappa)
-    mean = tuple((k, sp.Integer(0)) for k in kappas if isinstance(k, sp.Symbol))
     expanded = [sp.sympify(e).xreplace(dict(definitions)) for e in (kinetic, potential, dissipation, *forces)]
     used = set().union(*(e.free_symbols for e in expanded))
     used |= scaling.time_scale.free_symbols | scaling.length_scale.free_symbols
@@ -183,7 +178,6 @@ def topology_to_lagrangian(
         relative_coordinates=tuple(relative),
         outputs=tuple(outputs),
         scaling=scaling,
-        mean_substitutions=mean,
         definitions=tuple(definitions),
         notes=(DAMPING_NOTE, *notes),
     )

@@ -53,8 +53,7 @@ class LagrangianSpec:
     ``parameter_values`` their values by symbol name. ``omega`` is the excitation
     frequency symbol (rad per unit of ``time``). ``relative_coordinates`` are
     named linear combinations of the coordinates (empty: the coordinates are
-    already independent). ``mean_substitutions`` turn the time-varying model
-    into its time-averaged one.
+    already independent).
     """
 
     name: str
@@ -73,7 +72,6 @@ class LagrangianSpec:
     relative_coordinates: tuple[NamedExpr, ...] = ()
     outputs: tuple[NamedExpr, ...] = ()
     scaling: Scaling = field(default_factory=Scaling)
-    mean_substitutions: tuple[tuple[sp.Symbol, sp.Expr], ...] = ()
     definitions: tuple[tuple[sp.Expr, sp.Expr], ...] = ()
     notes: tuple[str, ...] = ()
 

@@ -203,14 +203,14 @@ X = sp.Symbol("x", real=True)
 XD = sp.Symbol("x_dot", real=True)
 
 
-def _textbook(values: ParameterValues, name: str, potential, dissipation, force, mean=()) -> LagrangianSpec:
+def _textbook(values: ParameterValues, name: str, potential, dissipation, force) -> LagrangianSpec:
     symbols, numbers = numeric_symbols(values)
     outputs = (NamedExpr("restoring_force", sp.diff(potential, X), "force", "", "restoring force dV/dx"),)
     return LagrangianSpec(
         name=name, time=TIME, omega=OMEGA, coordinates=(X,), velocities=(XD,),
         kinetic=XD**2 / 2, potential=potential, dissipation=dissipation, forces=(force,),
         parameters=symbols, parameter_values=numbers, coordinate_units=("",), coordinate_latex=("x",),
-        outputs=outputs, mean_substitutions=mean,
+        outputs=outputs,
     )
 
 
@@ -227,7 +227,7 @@ def build_clearance(values: ParameterValues) -> LagrangianSpec:
     stiffness = 1 + s("kappa") * sp.sin(OMEGA * TIME)
     return _textbook(
         values, "clearance-oscillator", stiffness * BacklashEnergy(X, sp.Integer(1)), s("zeta") * XD**2,
-        s("Fm") + s("Fa") * sp.cos(OMEGA * TIME), mean=((s("kappa"), sp.Integer(0)),),
+        s("Fm") + s("Fa") * sp.cos(OMEGA * TIME),
     )
 
 

@@ -277,29 +277,53 @@ class _Substitution:
 
 
 def time_averaged(reduced: ReducedModel, contact_everywhere: bool = False) -> ReducedModel:
-    """The model with time-varying coefficients replaced by their means.
+    """The model averaged over the excitation period at fixed state.
 
-    With ``contact_everywhere`` every clearance law takes its in-contact form as
-    well, which gives the linear, mean-stiffness model used for modes. The
-    parameter layout is unchanged.
+    Every term is linear in the harmonics sin/cos(a Omega t + b) of the
+    excitation (stiffness variation, harmonic forcing), so its average drops
+    them. With ``contact_everywhere`` every clearance law takes its in-contact
+    form as well, which gives the linear, mean-stiffness model used for modes.
+    The parameter layout is unchanged.
     """
     from dataclasses import replace
 
     from .functions import in_contact
 
     spec = reduced.spec
-    mean = dict(spec.mean_substitutions)
+    definitions = dict(spec.definitions)
 
     def transform(expr: sp.Expr) -> sp.Expr:
-        expr = sp.sympify(expr)
+        expr = sp.sympify(expr).xreplace(definitions)
         if contact_everywhere:
             expr = in_contact(expr)
-        return expr.subs(mean) if mean else expr
+        return _average_over_time(expr, spec.time, reduced.name)
 
-    new_spec = replace(spec, definitions=tuple((k, transform(v)) for k, v in spec.definitions))
     return replace(
         reduced,
-        symbolic=replace(reduced.symbolic, spec=new_spec),
+        symbolic=reduced.symbolic.expand_definitions(),
         accelerations=tuple(transform(a) for a in reduced.accelerations),
         outputs=tuple(replace(o, expr=transform(o.expr)) for o in reduced.outputs),
     )
+
+
+def _average_over_time(expr: sp.Expr, time: sp.Symbol, model: str) -> sp.Expr:
+    """Period average of an expression affine in the harmonics of the excitation."""
+    if not expr.has(time):
+        return expr
+    harmonics = sorted(
+        (a for a in expr.atoms(sp.sin, sp.cos) if a.has(time)), key=sp.default_sort_key
+    )
+    marks = {h: sp.Dummy(f"h{i}") for i, h in enumerate(harmonics)}
+    marked = sp.expand(expr.xreplace(marks))
+    average = sp.Integer(0)
+    for term in sp.Add.make_args(marked):
+        degree = sum(sp.degree(term, m) for m in marks.values() if term.has(m))
+        if degree == 0:
+            average += term
+        elif degree > 1:
+            raise ModelDefinitionError(
+                f"model '{model}': cannot average a product of excitation harmonics ({term.xreplace({v: k for k, v in marks.items()})})"
+            )
+    if average.has(time):
+        raise ModelDefinitionError(f"model '{model}': time enters other than through harmonics of Omega t")
+    return average
