@@ -35,6 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_model_options(p)
     p.add_argument("--latex", action="store_true", help="print the equations as LaTeX")
     p.add_argument("--reduced", action="store_true", help="also print the reduced equations")
+    p.add_argument("--expanded", action="store_true",
+                   help="write every relative coordinate out in physical coordinates")
 
     p = sub.add_parser("modes", help="natural frequencies and mode shapes (in contact, mean stiffness)")
     _add_model_options(p)
@@ -108,7 +110,7 @@ def cmd_derive(args) -> int:
     if args.json:
         print(json.dumps(derive_data(model), indent=2))
     else:
-        print(derive_text(model, latex=args.latex, show_reduced=args.reduced))
+        print(derive_text(model, latex=args.latex, show_reduced=args.reduced, expanded=args.expanded))
     return 0
 
 

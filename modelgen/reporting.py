@@ -16,7 +16,16 @@ def _latex_names(model: Model) -> dict:
         names[q] = tex
         names[v] = rf"\dot{{{tex}}}"
         names[a] = rf"\ddot{{{tex}}}"
+    for item in spec.relative_coordinates:
+        tex = sp.latex(sp.Symbol(item.name))
+        names[sp.Symbol(item.name, real=True)] = tex
+        names[sp.Symbol(f"{item.name}_dot", real=True)] = rf"\dot{{{tex}}}"
     return names
+
+
+def _equations(model: Model, expanded: bool) -> list[sp.Eq]:
+    compact = None if expanded else model.symbolic.compact_equations()
+    return compact if compact is not None else model.symbolic.equations()
 
 
 def derive_data(model: Model) -> dict:
@@ -25,7 +34,8 @@ def derive_data(model: Model) -> dict:
     return {
         "model": model.name,
         "physical_coordinates": [q.name for q in spec.coordinates],
-        "equations": [f"{sp.sstr(e.lhs)} = {sp.sstr(e.rhs)}" for e in symbolic.equations()],
+        "equations": [f"{sp.sstr(e.lhs)} = {sp.sstr(e.rhs)}" for e in _equations(model, False)],
+        "equations_expanded": [f"{sp.sstr(e.lhs)} = {sp.sstr(e.rhs)}" for e in symbolic.equations()],
         "definitions": {sp.sstr(k): sp.sstr(v) for k, v in spec.definitions},
         "relative_coordinates": {c.name: sp.sstr(c.expr) for c in spec.relative_coordinates},
         "coordinate_rank": reduced.coordinate_rank,
@@ -48,23 +58,26 @@ def derive_data(model: Model) -> dict:
     }
 
 
-def derive_text(model: Model, latex: bool = False, show_reduced: bool = False) -> str:
+def derive_text(model: Model, latex: bool = False, show_reduced: bool = False, expanded: bool = False) -> str:
     data = derive_data(model)
+    equations = _equations(model, expanded)
+    compact = not expanded and model.symbolic.compact_equations() is not None
     spec, symbolic, reduced = model.spec, model.symbolic, model.reduced
     lines = [f"model {model.name}", ""]
     lines.append(f"physical coordinates: {', '.join(data['physical_coordinates'])}")
-    lines.append("governing equations (physical coordinates):")
+    lines.append("governing equations (physical coordinates" + (
+        "; spring forces on their relative coordinates, defined below):" if compact else "):"))
     if latex:
         names = _latex_names(model)
         lines.append(r"\begin{align}")
         rows = [f"  {sp.latex(e.lhs, symbol_names=names)} &= {sp.latex(e.rhs, symbol_names=names)}"
-                for e in symbolic.equations()]
+                for e in equations]
         lines.append(" \\\\\n".join(rows))
         lines.append(r"\end{align}")
     else:
-        lines += [f"  {eq}" for eq in data["equations"]]
+        lines += [f"  {sp.sstr(e.lhs)} = {sp.sstr(e.rhs)}" for e in equations]
     if data["definitions"]:
-        lines.append("where")
+        lines.append("where Backlash(u, w) = f(u) is the dead-zone function of the paper's Eq. (2) and")
         for key, value in data["definitions"].items():
             lines.append(f"  {key} = {value}")
     if spec.relative_coordinates:

@@ -79,6 +79,10 @@ def topology_to_lagrangian(
     relative: list[NamedExpr] = []
     outputs: list[NamedExpr] = []
     rate_of = dict(zip(coords, vels))
+    potential_rel, dissipation_rel = sp.Integer(0), sp.Integer(0)
+
+    def relative_symbols(name: str) -> tuple[sp.Symbol, sp.Symbol]:
+        return sp.Symbol(name, real=True), sp.Symbol(f"{name}_dot", real=True)
     definitions: list[tuple[sp.Expr, sp.Expr]] = []
 
     def named_damping(coord: str, value: sp.Expr) -> sp.Symbol:
@@ -107,6 +111,9 @@ def topology_to_lagrangian(
         potential += k_t * BacklashEnergy(u, mesh.half_backlash)
         contact = Contact(u, mesh.half_backlash) if mesh.damping == "contact" else 1
         dissipation += contact * c * u_dot**2 / 2
+        s, s_dot = relative_symbols(name)
+        potential_rel += k_t * BacklashEnergy(s, mesh.half_backlash)
+        dissipation_rel += (contact.xreplace({u: s}) if contact != 1 else 1) * c * s_dot**2 / 2
         relative.append(NamedExpr(name, u, "mesh", "m", f"deflection of mesh '{mesh.name}' ({ga.name}-{gb.name})"))
         elastic = k_t * Backlash(u, mesh.half_backlash)
         outputs += [
@@ -122,6 +129,9 @@ def topology_to_lagrangian(
         c = named_damping(top.coordinate_of(shaft), 2 * shaft.damping_ratio * sp.sqrt(shaft.stiffness * m_eff))
         potential += shaft.stiffness * u**2 / 2
         dissipation += c * velocity(u) ** 2 / 2
+        s, s_dot = relative_symbols(top.coordinate_of(shaft))
+        potential_rel += shaft.stiffness * s**2 / 2
+        dissipation_rel += c * s_dot**2 / 2
         relative.append(
             NamedExpr(top.coordinate_of(shaft), u, "shaft", "m", f"twist of shaft '{shaft.name}' ({ga.name}-{gb.name})")
         )
@@ -134,6 +144,9 @@ def topology_to_lagrangian(
         c = named_damping(top.coordinate_of(body), 2 * body.damping_ratio * sp.sqrt(body.stiffness * body.mass))
         potential += body.stiffness * z**2 / 2
         dissipation += c * axial_rate[body.name] ** 2 / 2
+        s, s_dot = relative_symbols(top.coordinate_of(body))
+        potential_rel += body.stiffness * s**2 / 2
+        dissipation_rel += c * s_dot**2 / 2
         relative.append(NamedExpr(top.coordinate_of(body), z, "axial", "m", f"axial displacement of body '{body.name}'"))
         outputs.append(
             NamedExpr(f"F_{top.coordinate_of(body)}", body.stiffness * z + c * axial_rate[body.name], "axial_force", "N",
@@ -179,6 +192,7 @@ def topology_to_lagrangian(
         outputs=tuple(outputs),
         scaling=scaling,
         definitions=tuple(definitions),
+        relative_energies=(potential_rel, dissipation_rel),
         notes=(DAMPING_NOTE, *notes),
     )
 

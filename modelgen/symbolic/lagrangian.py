@@ -73,6 +73,7 @@ class LagrangianSpec:
     outputs: tuple[NamedExpr, ...] = ()
     scaling: Scaling = field(default_factory=Scaling)
     definitions: tuple[tuple[sp.Expr, sp.Expr], ...] = ()
+    relative_energies: tuple[sp.Expr, sp.Expr] | None = None
     notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
@@ -127,6 +128,32 @@ class SymbolicModel:
                     external += term
             result.append(sp.Eq(lhs_inertia[i] - internal, external))
         return result
+
+    def compact_equations(self) -> list[sp.Eq] | None:
+        """Equations with each spring's force written on its relative coordinate.
+
+        Row i reads M q''_i + sum_k (ds_k/dq_i)(dV/ds_k + dD/ds'_k) = Q_i, the
+        form of the paper's equations; ``None`` when the model gives V and D
+        only in physical coordinates.
+        """
+        spec = self.spec
+        if spec.relative_energies is None:
+            return None
+        potential, dissipation = spec.relative_energies
+        inertia = self.mass_matrix * sp.Matrix(self.accelerations)
+        rows = []
+        for i, q in enumerate(spec.coordinates):
+            lhs = inertia[i]
+            for item in spec.relative_coordinates:
+                gain = sp.diff(item.expr, q)
+                if gain == 0:
+                    continue
+                s, s_dot = sp.Symbol(item.name, real=True), sp.Symbol(f"{item.name}_dot", real=True)
+                force = sp.diff(potential, s) + sp.diff(dissipation, s_dot)
+                if force != 0:
+                    lhs += gain * force
+            rows.append(sp.Eq(lhs, spec.forces[i]))
+        return rows
 
     def expand_definitions(self) -> "SymbolicModel":
         """The same model with every named coefficient (c_u1, k_u1(t)...) written out."""
