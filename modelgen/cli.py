@@ -20,6 +20,12 @@ def _add_model_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print JSON instead of text")
 
 
+def _add_integration_options(parser: argparse.ArgumentParser, settle: int = 200, record: int = 20) -> None:
+    parser.add_argument("--settle-periods", type=int, default=settle, help=f"periods to settle (default {settle})")
+    parser.add_argument("--record-periods", type=int, default=record, help=f"periods recorded (default {record})")
+    parser.add_argument("--steps-per-period", type=int, default=200, help="RK4 steps per period (default 200)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="modelgen", description=__doc__.split("(")[0].strip())
     sub = parser.add_subparsers(dest="command", required=True)
@@ -50,6 +56,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="output directory (default generated/<model instance>)")
     p.add_argument("--check", action="store_true", help="only compare with DIR; exit 1 if stale")
     p.add_argument("--build", action="store_true", help="also compile into the cache and load it")
+
+    p = sub.add_parser("simulate", help="steady response at one mesh frequency (fixed-step RK4 on generated C)")
+    _add_model_options(p)
+    group = p.add_mutually_exclusive_group(required=True)
+    group.add_argument("--fm", type=float, metavar="HZ", help="mesh frequency in Hz")
+    group.add_argument("--omega", type=float, help="excitation frequency in rad per model time unit")
+    _add_integration_options(p)
+    p.add_argument("--state", help="initial scaled state, comma separated (default: static equilibrium)")
+    p.add_argument("--plot", metavar="FILE.png", help="write time histories, phase portraits, spectrum")
+    p.add_argument("--out", metavar="FILE.npz", help="write the recorded trajectory")
+
+    p = sub.add_parser("sweep", help="frequency response by sweeping up and/or down")
+    _add_model_options(p)
+    p.add_argument("--fmin", type=float, required=True, metavar="HZ")
+    p.add_argument("--fmax", type=float, required=True, metavar="HZ")
+    group = p.add_mutually_exclusive_group(required=True)
+    group.add_argument("--df", type=float, metavar="HZ", help="frequency step")
+    group.add_argument("--n", type=int, help="number of frequencies")
+    p.add_argument("--direction", choices=("up", "down", "both"), default="both")
+    _add_integration_options(p, settle=200, record=20)
+    p.add_argument("--out", metavar="FILE", help="write results (.csv, .json or .npz)")
+    p.add_argument("--plot", metavar="FILE.png", help="plot amplitude against mesh frequency")
+    p.add_argument("--coordinates", help="comma-separated coordinates to plot (default: all)")
+    p.add_argument("--measure", choices=("max", "amplitude", "rms"), default="max", help="plotted measure")
+    p.add_argument("--serial", action="store_true", help="run up and down sweeps in one process")
 
     p = sub.add_parser("report", help="derive, reduce, compile, statics and modes of a model in one go")
     _add_model_options(p)
@@ -209,9 +240,119 @@ def cmd_report(args) -> int:
     return 0
 
 
+def _settings(args):
+    from .response import IntegrationSettings
+
+    return IntegrationSettings(args.settle_periods, args.record_periods, args.steps_per_period)
+
+
+def _check_output(path: str | None, suffixes: tuple[str, ...], option: str) -> None:
+    if path is not None and Path(path).suffix not in suffixes:
+        raise ModelgenError(f"{option} must end in {' or '.join(suffixes)}, got '{path}'")
+
+
+def cmd_simulate(args) -> int:
+    import numpy as np
+
+    from .response import simulate
+    from .results import simulation_data
+
+    _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
+    _check_output(args.out, (".npz",), "--out")
+    settings = _settings(args)
+    model = _model(args)
+    state = None
+    if args.state:
+        try:
+            state = [float(v) for v in args.state.split(",")]
+        except ValueError:
+            raise ModelgenError(f"--state needs comma-separated numbers, got '{args.state}'") from None
+    result = simulate(model, f_hz=args.fm, omega=args.omega, settings=settings, state=state)
+    data = simulation_data(result)
+    if args.plot:
+        from .plots import plot_simulation
+
+        data["plot"] = str(plot_simulation(result, model.casadi, args.plot))
+    if args.out:
+        t = result.trajectory
+        np.savez(args.out, times=t.times, states=t.states, outputs=t.outputs, poincare=t.poincare,
+                 state_names=np.array(model.casadi.state_names), output_names=np.array(result.output_names))
+        data["out"] = args.out
+    _emit(args, data, _simulation_text(result, data))
+    return 0
+
+
+def _simulation_text(result, data: dict) -> str:
+    s = result.summary
+    lines = [f"model {result.model}: steady response at {s.f_mesh_hz:.3f} Hz "
+             f"(Omega/omega_h = {s.omega:.6g}; settle {result.settings.settle_periods}, record "
+             f"{result.settings.record_periods} periods, {result.settings.steps_per_period} RK4 steps per period)",
+             f"motion: {s.periodicity}", "",
+             f"{'coordinate':>10} {'max/w':>12} {'min/w':>12} {'rms/w':>12}"]
+    for name, v in s.coordinates.items():
+        lines.append(f"{name:>10} {v['max']:12.6f} {v['min']:12.6f} {v['rms']:12.6f}")
+    if s.meshes:
+        lines += ["", f"{'mesh':>6} {'regime':>22} {'DF max':>9} {'F max [N]':>11} {'static [N]':>11} {'share':>7}"]
+        for m in s.meshes:
+            lines.append(f"{m.name:>6} {m.regime:>22} {m.dynamic_factor_max:9.4f} {m.force_max_n:11.3f} "
+                         f"{m.static_force_n:11.3f} {m.static_share:7.4f}")
+        lines += [f"nominal static mesh force {s.nominal_mesh_force_n:.3f} N", data["dynamic_factor_definition"]]
+    for key in ("plot", "out"):
+        if key in data:
+            lines.append(f"wrote {data[key]}")
+    return "\n".join(lines)
+
+
+def cmd_sweep(args) -> int:
+    from .progress import ProgressBar
+    from .response import frequency_grid, sweep_frequencies
+    from .results import sweep_data, write_sweep
+
+    _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
+    _check_output(args.out, (".csv", ".json", ".npz"), "--out")
+    settings = _settings(args)
+    grid = frequency_grid(args.fmin, args.fmax, args.df, args.n)
+    model = _model(args)
+    coordinates = args.coordinates.split(",") if args.coordinates else None
+    progress = ProgressBar("sweep up" if args.direction != "down" else "sweep down", enabled=None if not args.json else False)
+    if not args.json:
+        model.period_maps(settings.steps_per_period)  # compile before the progress bar starts
+    result = sweep_frequencies(model, grid, args.direction, settings, progress=progress, parallel=not args.serial)
+    if coordinates:
+        unknown = [c for c in coordinates if c not in result.coordinate_names]
+        if unknown:
+            raise ModelgenError(f"unknown coordinate(s) {', '.join(unknown)} (have {', '.join(result.coordinate_names)})")
+    data = sweep_data(result)
+    if args.out:
+        data["out"] = str(write_sweep(result, args.out))
+    if args.plot:
+        from .plots import plot_sweep
+
+        data["plot"] = str(plot_sweep(result, args.plot, coordinates, args.measure))
+    errors = [b for b in result.branches if b.error]
+    lines = [f"model {result.model}: {len(grid)} frequencies {grid[0]:g}-{grid[-1]:g} Hz, "
+             f"directions: {', '.join(b.direction for b in result.branches)}"]
+    for jump in result.jumps:
+        lines.append(f"jump ({jump.direction}) in {jump.coordinate}: {jump.f_from_hz:.1f} -> {jump.f_to_hz:.1f} Hz, "
+                     f"amplitude/w {jump.amplitude_from:.4g} -> {jump.amplitude_to:.4g}")
+    if not result.jumps:
+        lines.append("no jumps detected")
+    for branch in errors:
+        lines.append(f"sweep {branch.direction} stopped early: {branch.error} ({len(branch.points)} points kept)")
+    for key in ("out", "plot"):
+        if key in data:
+            lines.append(f"wrote {data[key]}")
+    _emit(args, data, "\n".join(lines))
+    if errors:
+        print(f"modelgen: error: {errors[0].error}; partial results kept", file=sys.stderr)
+        return 1
+    return 0
+
+
 COMMANDS = {
     "models": cmd_models, "params": cmd_params, "derive": cmd_derive, "modes": cmd_modes,
     "static": cmd_static, "codegen": cmd_codegen, "report": cmd_report,
+    "simulate": cmd_simulate, "sweep": cmd_sweep,
 }
 
 

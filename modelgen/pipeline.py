@@ -111,6 +111,30 @@ class Model:
         """Generated C, compiled and loaded (virtual machine if there is no compiler)."""
         return load_compiled(self.casadi, warn=warn)
 
+    def period_maps(self, steps_per_period: int = 200, compiled: bool = True):
+        """RK4 period maps of the scaled model (generated C unless ``compiled`` is False)."""
+        from .solvers.rk4 import build_period_maps, compile_period_maps
+
+        key = (int(steps_per_period), bool(compiled))
+        cache = self.__dict__.setdefault("_period_maps", {})
+        if key not in cache:
+            maps = build_period_maps(self.casadi, steps_per_period)
+            cache[key] = compile_period_maps(maps) if compiled else maps
+        return cache[key]
+
+    def static(self):
+        """Static equilibrium under the period-averaged loads (cached)."""
+        from .linear import static_equilibrium
+
+        if "_static" not in self.__dict__:
+            mean, linear = virtual_machine(self.mean_casadi), virtual_machine(self.linear_casadi)
+            self.__dict__["_static"] = static_equilibrium(mean, linear, mean.model.parameter_vector(0.0))
+        return self.__dict__["_static"]
+
+    def scales(self) -> tuple[float, float]:
+        """(omega_h [rad/s], length scale [m]) at the model's parameter values."""
+        return virtual_machine(self.casadi).scales(self.casadi.parameter_vector(0.0))
+
     def vm(self) -> LoadedModel:
         return virtual_machine(self.casadi)
 

@@ -92,7 +92,7 @@ def build_casadi_model(reduced: ReducedModel, instance_name: str | None = None) 
     symbols.update({s: x[i] for i, s in enumerate(reduced.states)})
     symbols.update({s: x[n + i] for i, s in enumerate(reduced.rates)})
     symbols.update({s: p[1 + i] for i, s in enumerate(params)})
-    convert = SympyToCasadi(symbols, dict(spec.definitions))
+    convert = SympyToCasadi(symbols, dict(spec.definitions), parameters=set(params) | {spec.omega})
 
     accel = convert.vector(reduced.accelerations)
     rhs_si = ca.vertcat(x[n:], accel)
@@ -122,19 +122,16 @@ def build_casadi_model(reduced: ReducedModel, instance_name: str | None = None) 
     add("jac_p", "si", ca.jacobian(rhs_si, p))
     add("outputs", "si", out_si)
 
-    # Scaled form: call the SI graph on transformed arguments (inlined in SX).
-    rhs_fn = fns[f"{prefix}_rhs_si"]
-    out_fn = fns[f"{prefix}_outputs_si"]
-    state_scale = ca.vertcat(ca.repmat(length, n, 1), ca.repmat(length * omega_h, n, 1))
-    t_si = t / omega_h
-    x_si = x * state_scale
-    p_si = ca.vertcat(p[0] * omega_h, p[1:])
-    rate_scale = ca.vertcat(ca.repmat(length * omega_h, n, 1), ca.repmat(length * omega_h**2, n, 1))
-    rhs_scaled = rhs_fn(t_si, x_si, p_si) / rate_scale
+    scaled_accel, scaled_outputs, scaled_symbols = _scaled_equations(reduced, exprs)
+    symbols = {scaled_symbols[0]: t, scaled_symbols[1]: p[0]}
+    symbols.update({s: x[i] for i, s in enumerate(scaled_symbols[2])})
+    symbols.update({s: p[1 + i] for i, s in enumerate(params)})
+    convert_scaled = SympyToCasadi(symbols, parameters=set(params) | {scaled_symbols[1]})
+    rhs_scaled = ca.vertcat(x[n:], convert_scaled.vector(scaled_accel))
     add("rhs", "scaled", rhs_scaled)
     add("jac_x", "scaled", ca.jacobian(rhs_scaled, x))
     add("jac_p", "scaled", ca.jacobian(rhs_scaled, p))
-    add("outputs", "scaled", out_fn(t_si, x_si, p_si))
+    add("outputs", "scaled", convert_scaled.vector(scaled_outputs))
     scales = f"{prefix}_scales"
     fns[scales] = ca.Function(scales, [p], [ca.vertcat(omega_h, length)], ["p"], ["scales"])
 
@@ -151,6 +148,32 @@ def build_casadi_model(reduced: ReducedModel, instance_name: str | None = None) 
         functions=MappingProxyType(fns),
         has_scaling=not spec.scaling.is_identity,
     )
+
+
+def _scaled_equations(reduced: ReducedModel, outputs: list[sp.Expr]):
+    """Accelerations and outputs in tau = omega_h t, x / L, Omega / omega_h, written in SymPy.
+
+    Substituting before conversion lets each term's parameter factors (now
+    including the scales) form one hoistable coefficient.
+    """
+    spec = reduced.spec
+    omega_h, length = spec.scaling.time_scale, spec.scaling.length_scale
+    tau, omega_bar = sp.Symbol("tau", real=True), sp.Symbol("Omega_bar", positive=True)
+    states = [sp.Symbol(f"{s.name}_bar", real=True) for s in reduced.states + reduced.rates]
+    n = reduced.dimension()
+    mapping = {spec.time: tau / omega_h, spec.omega: omega_bar * omega_h}
+    mapping.update({s: length * states[i] for i, s in enumerate(reduced.states)})
+    mapping.update({s: length * omega_h * states[n + i] for i, s in enumerate(reduced.rates)})
+    definitions = dict(spec.definitions)
+
+    def scaled(expr: sp.Expr) -> sp.Expr:
+        return sp.sympify(expr).xreplace(definitions).xreplace(mapping)
+
+    accel = [
+        sp.Add(*[scaled(term) / (length * omega_h**2) for term in sp.Add.make_args(a)])
+        for a in reduced.accelerations
+    ]
+    return accel, [scaled(o) for o in outputs], (tau, omega_bar, states)
 
 
 def all_function_names(model: CasadiModel) -> list[str]:

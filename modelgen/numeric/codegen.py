@@ -64,19 +64,24 @@ class GeneratedSource:
 
 def generate_source(model: CasadiModel) -> GeneratedSource:
     """C source and header of every model function, plus the stand-alone example."""
-    with tempfile.TemporaryDirectory() as tmp:
-        generator = ca.CodeGenerator(f"{model.c_name}.c", {"with_header": True})
-        for name in all_function_names(model):
-            generator.add(model.functions[name])
-        generator.generate(tmp + os.sep)
-        files = {
-            f"{model.c_name}.c": Path(tmp, f"{model.c_name}.c").read_bytes(),
-            f"{model.c_name}.h": Path(tmp, f"{model.c_name}.h").read_bytes(),
-        }
+    files = generate_c(model.c_name, [model.functions[name] for name in all_function_names(model)])
     files["model_info.h"] = _model_info_header(model).encode()
     files["main.c"] = _render("main.c", model).encode()
     files["Makefile"] = _render("Makefile", model).encode()
     return GeneratedSource(model, files)
+
+
+def generate_c(c_name: str, functions: list[ca.Function]) -> dict[str, bytes]:
+    """One C translation unit (``<c_name>.c`` and its header) holding ``functions``."""
+    with tempfile.TemporaryDirectory() as tmp:
+        generator = ca.CodeGenerator(f"{c_name}.c", {"with_header": True})
+        for function in functions:
+            generator.add(function)
+        generator.generate(tmp + os.sep)
+        return {
+            f"{c_name}.c": Path(tmp, f"{c_name}.c").read_bytes(),
+            f"{c_name}.h": Path(tmp, f"{c_name}.h").read_bytes(),
+        }
 
 
 def _render(template: str, model: CasadiModel) -> str:
@@ -184,26 +189,31 @@ def build_key(source: bytes, compiler: str, flags: tuple[str, ...]) -> str:
 def compile_library(generated: GeneratedSource, flags: tuple[str, ...] = COMPILE_FLAGS,
                     compiler: str | None = None) -> Path:
     """Compile (or reuse from the cache) the shared library of a generated model."""
+    return compile_source(generated.model.c_name, generated.files[generated.source_name], flags, compiler)
+
+
+def compile_source(c_name: str, source: bytes, flags: tuple[str, ...] = COMPILE_FLAGS,
+                   compiler: str | None = None) -> Path:
+    """Compile one C translation unit into a cached shared library and return its path."""
     compiler = compiler or find_compiler()
     if compiler is None:
         raise BuildError("no C compiler found (set CC or install gcc)")
-    source = generated.files[generated.source_name]
     key = build_key(source, compiler, flags)
     directory = cache_dir()
     directory.mkdir(parents=True, exist_ok=True)
     suffix = ".dylib" if sys.platform == "darwin" else ".so"
-    library = directory / f"lib{generated.model.c_name}-{key}{suffix}"
+    library = directory / f"lib{c_name}-{key}{suffix}"
     if library.exists():
         return library
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
-        src = Path(tmp) / generated.source_name
+        src = Path(tmp) / f"{c_name}.c"
         src.write_bytes(source)
         out = Path(tmp) / library.name
         command = [compiler, *flags, str(src), "-o", str(out), "-lm"]
         result = subprocess.run(command, capture_output=True, text=True)
         if result.returncode != 0:
             first = (result.stderr.strip().splitlines() or ["(no message)"])[0]
-            raise BuildError(f"compiling {generated.source_name} failed: {first}")
+            raise BuildError(f"compiling {c_name}.c failed: {first}")
         os.replace(out, library)
     return library
 
@@ -241,5 +251,12 @@ def load_compiled(model: CasadiModel, flags: tuple[str, ...] = COMPILE_FLAGS, wa
         return virtual_machine(model)
     generated = generate_source(model)
     library = compile_library(generated, flags)
-    functions = {name: ca.external(name, str(library)) for name in all_function_names(model)}
-    return LoadedModel(model, "c", library, functions)
+    return LoadedModel(model, "c", library, load_functions(all_function_names(model), library))
+
+
+def load_functions(names, library: Path) -> dict[str, ca.Function]:
+    """Functions of a compiled library, by name."""
+    try:
+        return {name: ca.external(name, str(library)) for name in names}
+    except RuntimeError as exc:
+        raise BuildError(f"loading {library.name} failed: {str(exc).splitlines()[0]}") from None

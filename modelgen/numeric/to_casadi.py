@@ -90,12 +90,16 @@ class SympyToCasadi:
 
     ``symbols`` maps SymPy symbols to SX; ``definitions`` maps named
     coefficients (symbols or applied undefined functions such as ``k_u1(t)``)
-    to the SymPy expressions they stand for.
+    to the SymPy expressions they stand for. Factors and terms that depend on
+    ``parameters`` only are grouped into one subtree of each product and sum,
+    so ``casadi.extract_parametric`` can hoist them out of time-stepping loops.
     """
 
-    def __init__(self, symbols: Mapping[sp.Basic, ca.SX], definitions: Mapping[sp.Basic, sp.Expr] | None = None):
+    def __init__(self, symbols: Mapping[sp.Basic, ca.SX], definitions: Mapping[sp.Basic, sp.Expr] | None = None,
+                 parameters=()):
         self._symbols = dict(symbols)
         self._definitions = dict(definitions or {})
+        self._parameters = frozenset(parameters)
         self._memo: dict[sp.Basic, ca.SX] = {}
 
     def __call__(self, expr) -> ca.SX:
@@ -123,9 +127,9 @@ class SympyToCasadi:
                 raise ConversionError(f"non-real or infinite constant '{expr}'")
             return ca.SX(float(expr))
         if isinstance(expr, sp.Add):
-            return _fold(lambda a, b: a + b)(*[self(a) for a in expr.args])
+            return self._grouped(expr.args, lambda a, b: a + b)
         if isinstance(expr, sp.Mul):
-            return _fold(lambda a, b: a * b)(*[self(a) for a in expr.args])
+            return self._grouped(expr.args, lambda a, b: a * b)
         if isinstance(expr, sp.Pow):
             return _power(self(expr.base), expr.exp, self)
         if isinstance(expr, sp.Piecewise):
@@ -145,6 +149,21 @@ class SympyToCasadi:
         if function is not None:
             return function(*[self(a) for a in expr.args])
         raise ConversionError(f"no CasADi rule for SymPy node '{type(expr).__name__}' in '{expr}'")
+
+    def _is_parametric(self, expr: sp.Basic) -> bool:
+        if expr in self._definitions:
+            return False
+        symbols = expr.free_symbols
+        return bool(self._parameters) and symbols <= self._parameters and not expr.atoms(AppliedUndef)
+
+    def _grouped(self, args, op) -> ca.SX:
+        parametric = [a for a in args if self._is_parametric(a)]
+        rest = [a for a in args if not self._is_parametric(a)]
+        parts = []
+        if parametric:
+            parts.append(_fold(op)(*[self(a) for a in parametric]))
+        parts += [self(a) for a in rest]
+        return _fold(op)(*parts)
 
     def _piecewise(self, expr: sp.Piecewise) -> ca.SX:
         result = ca.SX(float("nan"))

@@ -1,0 +1,166 @@
+"""Response measures of gear trains from recorded motion.
+
+Dynamic factor of mesh i: the largest elastic mesh force k_i(t) f(u_i) over the
+recorded periods divided by the nominal static mesh force, i.e. the total
+static load along the lines of action divided by the number of meshes (the
+normalisation the paper's 0.98 < 1 on the lightly loaded mesh points to).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .linear import StaticResult
+from .numeric.casadi_model import CasadiModel
+from .solvers.integrate import Trajectory
+
+COORDINATE_KINDS = ("mesh", "shaft", "axial", "coordinate")
+DYNAMIC_FACTOR_DEFINITION = (
+    "dynamic factor = max over the recorded periods of the elastic mesh force k(t) f(u) "
+    "divided by the nominal static mesh force (total static mesh load / number of meshes)"
+)
+REGIMES = ("no separation", "single-sided impact", "double-sided impact")
+
+
+def coordinate_indices(model: CasadiModel) -> dict[str, int]:
+    """Output index of every named coordinate (states and dependent ones)."""
+    return {o.name: i for i, o in enumerate(model.outputs) if o.kind in COORDINATE_KINDS}
+
+
+def mesh_indices(model: CasadiModel) -> list[tuple[str, int, int, int]]:
+    """(mesh coordinate, deflection index, elastic force index, half-backlash index) per mesh."""
+    names = {o.name: i for i, o in enumerate(model.outputs)}
+    return [(o.name, names[o.name], names[f"Fe_{o.name}"], names[f"w_{o.name}"])
+            for o in model.outputs if o.kind == "mesh"]
+
+
+def contact_regime(deflection: np.ndarray, half_backlash: float) -> str:
+    """No separation, single-sided impact (drive flank only) or double-sided impact (back flank too)."""
+    if half_backlash <= 0:
+        return "no separation"
+    side = 1.0 if np.mean(deflection) >= 0 else -1.0
+    r = side * deflection / half_backlash
+    if r.min() > 1.0:
+        return REGIMES[0]
+    if r.min() >= -1.0:
+        return REGIMES[1]
+    return REGIMES[2]
+
+
+def periodicity(samples: np.ndarray, tolerance: float = 1e-6) -> tuple[int | None, str]:
+    """Smallest n with samples[k + n] = samples[k] over the record (period-n motion)."""
+    R = len(samples)
+    scale = max(np.abs(samples).max(), 1e-300)
+    for n in range(1, R // 2 + 1):
+        if np.max(np.abs(samples[n:] - samples[:-n])) <= tolerance * scale:
+            return n, f"period-{n}"
+    return None, f"no period up to {R // 2} in {R} recorded periods (quasi-periodic, chaotic or not settled)"
+
+
+@dataclass(frozen=True)
+class MeshResponse:
+    name: str
+    regime: str
+    dynamic_factor_max: float
+    force_max_n: float
+    force_min_n: float
+    static_force_n: float
+    static_share: float
+    separation_fraction: float
+
+
+@dataclass(frozen=True)
+class ResponseSummary:
+    """Steady response at one frequency; coordinates are divided by the length scale."""
+
+    omega: float
+    f_mesh_hz: float
+    length_scale: float
+    coordinates: dict[str, dict[str, float]]
+    meshes: tuple[MeshResponse, ...]
+    nominal_mesh_force_n: float
+    period: int | None
+    periodicity: str
+    spectrum_hz: np.ndarray
+    spectrum: dict[str, np.ndarray]
+
+    @property
+    def u_max(self) -> dict[str, float]:
+        return {k: v["max"] for k, v in self.coordinates.items()}
+
+    @property
+    def u_min(self) -> dict[str, float]:
+        return {k: v["min"] for k, v in self.coordinates.items()}
+
+
+def summarize(model: CasadiModel, trajectory: Trajectory, omega_h: float, length: float,
+              static: StaticResult | None) -> ResponseSummary:
+    """All response measures of one recorded trajectory."""
+    Y = trajectory.outputs
+    coords = {}
+    for name, i in coordinate_indices(model).items():
+        u = Y[:, i] / length
+        coords[name] = {"max": float(u.max()), "min": float(u.min()), "mean": float(u.mean()),
+                        "rms": float(np.sqrt(np.mean(u**2))), "amplitude": float((u.max() - u.min()) / 2)}
+    nominal = static.nominal_mesh_force_n if static else float("nan")
+    meshes = []
+    for k, (name, iu, ifo, iw) in enumerate(mesh_indices(model)):
+        u, force, w = Y[:, iu], Y[:, ifo], float(Y[0, iw])
+        static_force = static.mesh_force_n[k] if static else float("nan")
+        share = static.load_share[k] if static else float("nan")
+        meshes.append(MeshResponse(
+            name=name, regime=contact_regime(u, w),
+            dynamic_factor_max=float(force.max() / nominal) if static and nominal else float("nan"),
+            force_max_n=float(force.max()), force_min_n=float(force.min()),
+            static_force_n=static_force, static_share=share,
+            separation_fraction=float(np.mean(np.abs(u) <= w)),
+        ))
+    # Spectrum over whole recorded periods (the last sample closes the record, drop it).
+    samples = Y[:-1]
+    dt_model = trajectory.times[1] - trajectory.times[0]
+    freqs = np.fft.rfftfreq(len(samples), d=dt_model / omega_h)
+    spectrum = {}
+    for name, i in coordinate_indices(model).items():
+        signal = samples[:, i] / length
+        spectrum[name] = 2 * np.abs(np.fft.rfft(signal - signal.mean())) / len(signal)
+    period, text = periodicity(trajectory.poincare)
+    return ResponseSummary(
+        omega=trajectory.omega, f_mesh_hz=trajectory.omega * omega_h / (2 * np.pi), length_scale=length,
+        coordinates=coords, meshes=tuple(meshes), nominal_mesh_force_n=nominal, period=period,
+        periodicity=text, spectrum_hz=freqs, spectrum=spectrum,
+    )
+
+
+@dataclass(frozen=True)
+class Jump:
+    direction: str
+    f_from_hz: float
+    f_to_hz: float
+    coordinate: str
+    amplitude_from: float
+    amplitude_to: float
+
+
+def detect_jumps(direction: str, f_hz: np.ndarray, amplitude: np.ndarray, coordinate: str,
+                 relative: float = 0.1, factor: float = 2.5) -> list[Jump]:
+    """Amplitude discontinuities between neighbouring frequencies of one sweep.
+
+    A step counts as a jump when it exceeds ``relative`` times the range of the
+    amplitude over the sweep and ``factor`` times each neighbouring step: a
+    steep but smooth resonance flank has neighbouring steps of similar size.
+    """
+    if len(amplitude) < 3:
+        return []
+    steps = np.abs(np.diff(amplitude))
+    span = amplitude.max() - amplitude.min()
+    if span <= 0:
+        return []
+    jumps = []
+    for i, step in enumerate(steps):
+        neighbours = [steps[j] for j in (i - 1, i + 1) if 0 <= j < len(steps)]
+        if step > relative * span and step > factor * max(neighbours):
+            jumps.append(Jump(direction, float(f_hz[i]), float(f_hz[i + 1]), coordinate,
+                              float(amplitude[i]), float(amplitude[i + 1])))
+    return jumps

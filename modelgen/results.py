@@ -1,0 +1,90 @@
+"""Result files: JSON-ready dictionaries, CSV and NPZ writers for simulations and sweeps."""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from .analysis import DYNAMIC_FACTOR_DEFINITION
+from .errors import ModelgenError
+
+
+def simulation_data(result) -> dict:
+    s = result.summary
+    meshes = {m.name: m for m in s.meshes}
+    return {
+        "model": result.model,
+        "f_mesh_hz": s.f_mesh_hz,
+        "omega": s.omega,
+        "omega_h": result.omega_h,
+        "length_scale_m": result.length_scale,
+        "settings": asdict(result.settings),
+        "u_max": s.u_max,
+        "u_min": s.u_min,
+        "u_rms": {k: v["rms"] for k, v in s.coordinates.items()},
+        "u_mean": {k: v["mean"] for k, v in s.coordinates.items()},
+        "coordinates_unit": "dimensionless (divided by the half backlash L)",
+        "contact_regime": {k: m.regime for k, m in meshes.items()},
+        "separation_fraction": {k: m.separation_fraction for k, m in meshes.items()},
+        "dynamic_factor_max": {k: m.dynamic_factor_max for k, m in meshes.items()},
+        "mesh_force_max_n": {k: m.force_max_n for k, m in meshes.items()},
+        "static_mesh_force_n": {k: m.static_force_n for k, m in meshes.items()},
+        "static_load_share": {k: m.static_share for k, m in meshes.items()},
+        "nominal_mesh_force_n": s.nominal_mesh_force_n,
+        "dynamic_factor_definition": DYNAMIC_FACTOR_DEFINITION,
+        "periodicity": s.periodicity,
+        "period": s.period,
+        "poincare": result.trajectory.poincare.tolist(),
+    }
+
+
+def sweep_data(result) -> dict:
+    branches = {}
+    for branch in result.branches:
+        columns = result.table(branch)
+        branches[branch.direction] = {
+            "error": branch.error,
+            "points": len(branch.points),
+            **{key: value.tolist() for key, value in columns.items()},
+        }
+    return {
+        "model": result.model,
+        "settings": asdict(result.settings),
+        "omega_h": result.omega_h,
+        "length_scale_m": result.length_scale,
+        "coordinates": list(result.coordinate_names),
+        "coordinates_unit": "dimensionless (divided by the half backlash L)",
+        "branches": branches,
+        "jumps": [asdict(j) for j in result.jumps],
+    }
+
+
+def write_sweep(result, path: str | Path) -> Path:
+    """Write a sweep as .json, .csv (one row per direction and frequency) or .npz."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix == ".json":
+        path.write_text(json.dumps(sweep_data(result), indent=2))
+    elif path.suffix == ".csv":
+        with path.open("w", newline="") as handle:
+            writer = None
+            for branch in result.branches:
+                columns = result.table(branch)
+                if writer is None:
+                    writer = csv.writer(handle)
+                    writer.writerow(["direction", *columns])
+                for row in zip(*columns.values()):
+                    writer.writerow([branch.direction, *(f"{v:.10g}" for v in row)])
+    elif path.suffix == ".npz":
+        arrays = {}
+        for branch in result.branches:
+            for key, value in result.table(branch).items():
+                arrays[f"{branch.direction}_{key}"] = value
+        np.savez(path, **arrays)
+    else:
+        raise ModelgenError(f"unknown output format '{path.suffix}' (use .json, .csv or .npz)")
+    return path

@@ -1,0 +1,1 @@
+"""Solvers: they know residuals and right-hand sides, never gear trains."""

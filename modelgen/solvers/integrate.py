@@ -1,0 +1,187 @@
+"""Time integration on compiled period maps: steady response, frequency sweeps, adaptive reference.
+
+Works on the scaled form only (p[0] = Omega / omega_h, period T = 2 pi / p[0]).
+Knows states, parameters and outputs, not gear trains.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import sys
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+
+from ..errors import SolveError
+from ..numeric.codegen import LoadedModel
+from .rk4 import PeriodMaps
+
+
+class IntegrationError(SolveError):
+    """Non-finite state during integration; carries where it happened."""
+
+    def __init__(self, message: str, omega: float, period_index: int):
+        super().__init__(message)
+        self.omega = omega
+        self.period_index = period_index
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Recorded steady-state motion: step times (scaled), states, outputs, period-end samples."""
+
+    omega: float
+    times: np.ndarray  # (K,)
+    states: np.ndarray  # (K, n)
+    outputs: np.ndarray  # (K, n_out)
+    poincare: np.ndarray  # (R, n): state at the end of each recorded period
+    settle_periods: int
+    record_periods: int
+    steps_per_period: int
+
+    @property
+    def final_state(self) -> np.ndarray:
+        return self.poincare[-1]
+
+
+def _check_finite(x: np.ndarray, omega: float, period_index: int) -> None:
+    if not np.all(np.isfinite(x)):
+        raise IntegrationError(
+            f"non-finite state at Omega/omega_h = {omega:.6g} after period {period_index}",
+            omega, period_index,
+        )
+
+
+def advance(maps: PeriodMaps, x0, p, periods: int) -> np.ndarray:
+    """State after ``periods`` excitation periods (blocks of ``maps.block`` where possible)."""
+    x = np.asarray(x0, dtype=float)
+    done = 0
+    while periods - done >= maps.block:
+        X = maps.periods(x, p)
+        done += maps.block
+        _check_finite(X[-1], float(p[0]), done)
+        x = X[-1]
+    while done < periods:
+        x = maps.period(x, p)
+        done += 1
+        _check_finite(x, float(p[0]), done)
+    return x
+
+
+def record(maps: PeriodMaps, x0, p, settle: int, periods: int) -> Trajectory:
+    """Settle, then record every step of ``periods`` periods."""
+    if periods < 1:
+        raise SolveError("record periods must be at least 1")
+    if settle < 0:
+        raise SolveError("settle periods must be non-negative")
+    x = advance(maps, x0, p, settle)
+    times, states, outputs, samples = [], [], [], []
+    period = 2 * np.pi / float(p[0])
+    for k in range(periods):
+        t, X, Y = maps.trajectory(x, p)
+        _check_finite(X, float(p[0]), settle + k + 1)
+        keep = slice(0, -1) if k < periods - 1 else slice(None)
+        times.append(t[keep] + k * period)
+        states.append(X[keep])
+        outputs.append(Y[keep])
+        x = X[-1]
+        samples.append(x)
+    return Trajectory(
+        omega=float(p[0]), times=np.concatenate(times), states=np.vstack(states), outputs=np.vstack(outputs),
+        poincare=np.array(samples), settle_periods=settle, record_periods=periods,
+        steps_per_period=maps.steps_per_period,
+    )
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """Summary of the recorded motion at one frequency: per-output extremes and RMS."""
+
+    omega: float
+    output_max: np.ndarray
+    output_min: np.ndarray
+    output_mean: np.ndarray
+    output_rms: np.ndarray
+    poincare: np.ndarray = field(repr=False)
+
+    @classmethod
+    def of(cls, trajectory: Trajectory) -> "SweepPoint":
+        Y = trajectory.outputs
+        return cls(trajectory.omega, Y.max(axis=0), Y.min(axis=0), Y.mean(axis=0),
+                   np.sqrt(np.mean(Y**2, axis=0)), trajectory.poincare)
+
+
+@dataclass(frozen=True)
+class SweepBranch:
+    """One sweep direction; ``error`` holds the message if it stopped early (points kept)."""
+
+    direction: str
+    points: tuple[SweepPoint, ...]
+    error: str | None = None
+
+
+def sweep(maps: PeriodMaps, p, omegas: Sequence[float], x0, settle: int, periods: int,
+          direction: str = "up", progress: Callable[[int, int, float], None] | None = None) -> SweepBranch:
+    """Sweep the excitation frequency, each point starting from the previous final state."""
+    omegas = list(omegas) if direction == "up" else list(omegas)[::-1]
+    x = np.asarray(x0, dtype=float)
+    points = []
+    p = np.array(p, dtype=float)
+    for i, omega in enumerate(omegas):
+        p[0] = omega
+        try:
+            trajectory = record(maps, x, p, settle, periods)
+        except IntegrationError as exc:
+            return SweepBranch(direction, tuple(points), str(exc))
+        points.append(SweepPoint.of(trajectory))
+        x = trajectory.final_state
+        if progress is not None:
+            progress(i + 1, len(omegas), float(omega))
+    return SweepBranch(direction, tuple(points))
+
+
+_FORKED: dict = {}
+
+
+def _sweep_worker(direction: str):
+    job = _FORKED["job"]
+    return sweep(job["maps"], job["p"], job["omegas"], job["x0"], job["settle"], job["periods"], direction)
+
+
+def sweep_both(maps: PeriodMaps, p, omegas, x0, settle: int, periods: int,
+               progress: Callable[[int, int, float], None] | None = None,
+               parallel: bool = True) -> tuple[SweepBranch, SweepBranch]:
+    """Up and down sweeps; the down sweep runs in a second process where fork is available."""
+    can_fork = parallel and sys.platform != "win32" and "fork" in multiprocessing.get_all_start_methods()
+    if not can_fork:
+        return (sweep(maps, p, omegas, x0, settle, periods, "up", progress),
+                sweep(maps, p, omegas, x0, settle, periods, "down"))
+    _FORKED["job"] = dict(maps=maps, p=np.array(p, dtype=float), omegas=list(omegas), x0=np.asarray(x0),
+                          settle=settle, periods=periods)
+    context = multiprocessing.get_context("fork")
+    try:
+        with context.Pool(1) as pool:
+            down = pool.apply_async(_sweep_worker, ("down",))
+            up = sweep(maps, p, omegas, x0, settle, periods, "up", progress)
+            return up, down.get()
+    finally:
+        _FORKED.clear()
+
+
+def integrate_adaptive(loaded: LoadedModel, p, x0, t_end: float, t_eval=None, rtol: float = 1e-11,
+                       atol: float = 1e-13):
+    """Reference solution with SciPy's DOP853 on the compiled scaled right-hand side."""
+    from scipy.integrate import solve_ivp
+
+    rhs = loaded.function("rhs")
+    p = np.asarray(p, dtype=float)
+
+    def f(t, x):
+        return np.array(rhs(t, x, p), dtype=float).ravel()
+
+    solution = solve_ivp(f, (0.0, t_end), np.asarray(x0, dtype=float), method="DOP853", rtol=rtol, atol=atol,
+                         t_eval=t_eval)
+    if not solution.success:
+        raise SolveError(f"adaptive integration failed: {solution.message}")
+    return solution
