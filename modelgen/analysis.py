@@ -69,6 +69,9 @@ class MeshResponse:
     static_force_n: float
     static_share: float
     separation_fraction: float
+    share_mean: float
+    share_min: float
+    share_max: float
 
 
 @dataclass(frozen=True)
@@ -106,16 +109,23 @@ def summarize(model: CasadiModel, trajectory: Trajectory, omega_h: float, length
                         "rms": float(np.sqrt(np.mean(u**2))), "amplitude": float((u.max() - u.min()) / 2)}
     nominal = static.nominal_mesh_force_n if static else float("nan")
     meshes = []
-    for k, (name, iu, ifo, iw) in enumerate(mesh_indices(model)):
+    indices = mesh_indices(model)
+    total = np.sum([Y[:, ifo] for _, _, ifo, _ in indices], axis=0) if indices else None
+    for k, (name, iu, ifo, iw) in enumerate(indices):
         u, force, w = Y[:, iu], Y[:, ifo], float(Y[0, iw])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            share = np.where(total > 0, force / total, np.nan)
         static_force = static.mesh_force_n[k] if static else float("nan")
-        share = static.load_share[k] if static else float("nan")
+        static_share = static.load_share[k] if static else float("nan")
         meshes.append(MeshResponse(
             name=name, regime=contact_regime(u, w),
             dynamic_factor_max=float(force.max() / nominal) if static and nominal else float("nan"),
             force_max_n=float(force.max()), force_min_n=float(force.min()),
-            static_force_n=static_force, static_share=share,
+            static_force_n=static_force, static_share=static_share,
             separation_fraction=float(np.mean(np.abs(u) <= w)),
+            share_mean=float(np.nanmean(share)) if np.any(np.isfinite(share)) else float("nan"),
+            share_min=float(np.nanmin(share)) if np.any(np.isfinite(share)) else float("nan"),
+            share_max=float(np.nanmax(share)) if np.any(np.isfinite(share)) else float("nan"),
         ))
     # Spectrum over whole recorded periods (the last sample closes the record, drop it).
     samples = Y[:-1]

@@ -82,6 +82,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--measure", choices=("max", "amplitude", "rms"), default="max", help="plotted measure")
     p.add_argument("--serial", action="store_true", help="run up and down sweeps in one process")
 
+    p = sub.add_parser("loadshare", help="dynamic factors and load share of every mesh, cases I and II")
+    _add_model_options(p)
+    p.add_argument("--fm", default="550,1155", help="comma-separated mesh frequencies in Hz (default 550,1155)")
+    p.add_argument("--cases", default="I,II", help="comma-separated values of the model's 'case' parameter")
+    _add_integration_options(p)
+    p.add_argument("--plot", metavar="FILE.png", help="dynamic-factor time histories (paper Fig. 9 style)")
+
     p = sub.add_parser("report", help="derive, reduce, compile, statics and modes of a model in one go")
     _add_model_options(p)
     return parser
@@ -349,10 +356,52 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_loadshare(args) -> int:
+    from .pipeline import load_model
+    from .response import simulate
+
+    _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
+    settings = _settings(args)
+    try:
+        freqs = [float(f) for f in args.fm.split(",")]
+    except ValueError:
+        raise ModelgenError(f"--fm needs comma-separated frequencies in Hz, got '{args.fm}'") from None
+    cases = [c.strip() for c in args.cases.split(",")]
+    overrides = parse_assignments(args.assignments)
+    results, rows = {}, []
+    for case in cases:
+        model = load_model(args.model, {**overrides, "case": case}, args.parameter_file)
+        for f in freqs:
+            result = simulate(model, f_hz=f, settings=settings)
+            results[(case, f)] = (result, model.casadi)
+            for m in result.summary.meshes:
+                rows.append({"case": case, "f_mesh_hz": f, "mesh": m.name, "regime": m.regime,
+                             "dynamic_factor_max": m.dynamic_factor_max, "static_share": m.static_share,
+                             "share_mean": m.share_mean, "share_min": m.share_min, "share_max": m.share_max})
+    data = {"model": args.model, "rows": rows}
+    if args.plot:
+        from .plots import plot_load_sharing
+
+        data["plot"] = str(plot_load_sharing(results, args.plot))
+    lines = [f"{'case':>4} {'f [Hz]':>8} {'mesh':>5} {'regime':>22} {'DF max':>8} {'static share':>13} "
+             f"{'dynamic share mean (min-max)':>30}"]
+    for r in rows:
+        lines.append(f"{r['case']:>4} {r['f_mesh_hz']:8.1f} {r['mesh']:>5} {r['regime']:>22} "
+                     f"{r['dynamic_factor_max']:8.4f} {r['static_share']:13.4f} "
+                     f"{r['share_mean']:12.4f} ({r['share_min']:.4f}-{r['share_max']:.4f})")
+    from .analysis import DYNAMIC_FACTOR_DEFINITION
+
+    lines.append(DYNAMIC_FACTOR_DEFINITION)
+    if "plot" in data:
+        lines.append(f"wrote {data['plot']}")
+    _emit(args, data, "\n".join(lines))
+    return 0
+
+
 COMMANDS = {
     "models": cmd_models, "params": cmd_params, "derive": cmd_derive, "modes": cmd_modes,
     "static": cmd_static, "codegen": cmd_codegen, "report": cmd_report,
-    "simulate": cmd_simulate, "sweep": cmd_sweep,
+    "simulate": cmd_simulate, "sweep": cmd_sweep, "loadshare": cmd_loadshare,
 }
 
 

@@ -36,11 +36,13 @@ def plot_simulation(result, model_casadi, path: str | Path, periods_shown: int =
                  + ", ".join(f"{m.name} {m.regime}" for m in summary.meshes) + ")", fontsize=11)
 
     ax = axes[0, 0]
+    mesh_names = {o.name for o in model_casadi.outputs if o.kind == "mesh"}
     for name, i in coords.items():
-        ax.plot(tau_periods, Y[shown, i] / L, label=name)
+        if name in mesh_names or not mesh_names:
+            ax.plot(tau_periods, Y[shown, i] / L, label=name)
     ax.set_xlabel("time [mesh periods]")
     ax.set_ylabel("displacement / w")
-    ax.set_title("time histories")
+    ax.set_title("time histories" + (" of the mesh deflections" if mesh_names else ""))
     ax.legend(fontsize=8, ncol=2)
 
     for ax, kind, title in ((axes[0, 1], "mesh", "mesh deflections"), (axes[0, 2], None, "shaft twists and axial")):
@@ -50,11 +52,12 @@ def plot_simulation(result, model_casadi, path: str | Path, periods_shown: int =
                 continue
             rate = names.index(f"{name}_dot")
             ax.plot(Y[:, i] / L, Y[:, rate] / (L * result.omega_h), lw=0.8, label=name)
-        if kind == "mesh":
-            for _, iu, _, iw in mesh_indices(model_casadi):
-                w = Y[0, iw] / L
-                for edge in (-w, w):
-                    ax.axvline(edge, color="0.6", ls=":", lw=0.8)
+        if kind == "mesh" and ax.lines:
+            low, high = ax.get_xlim()
+            edges = {round(s * Y[0, iw] / L, 12) for _, _, _, iw in mesh_indices(model_casadi) for s in (-1, 1)}
+            for k, edge in enumerate(sorted(e for e in edges if low <= e <= high)):
+                ax.axvline(edge, color="0.6", ls=":", lw=0.8, label="contact edge |u| = w" if k == 0 else None)
+            ax.set_xlim(low, high)
         ax.set_xlabel("displacement / w")
         ax.set_ylabel("velocity / (w omega_h)")
         ax.set_title(f"phase portraits: {title}")
@@ -89,7 +92,13 @@ def plot_simulation(result, model_casadi, path: str | Path, periods_shown: int =
         if name in state_names:
             j = state_names.index(name)
             n = len(state_names) // 2
-            ax.plot(traj.poincare[:, j], traj.poincare[:, n + j], "o", ms=4)
+            px, py = traj.poincare[:, j], traj.poincare[:, n + j]
+            ax.plot(px, py, "o", ms=4)
+            for values, setter in ((px, ax.set_xlim), (py, ax.set_ylim)):
+                centre = 0.5 * (values.max() + values.min())
+                half = max(0.6 * (values.max() - values.min()), 1e-3 * abs(centre), 1e-9)
+                setter(centre - half, centre + half)
+            ax.ticklabel_format(useOffset=False)
             ax.set_xlabel(f"{name} / w")
             ax.set_ylabel(f"{name}' (scaled)")
     ax.set_title("Poincare samples (one per mesh period)")
@@ -118,5 +127,31 @@ def plot_sweep(result, path: str | Path, coordinates: list[str] | None = None, m
                          f"({result.settings.settle_periods} + {result.settings.record_periods} periods, "
                          f"{result.settings.steps_per_period} RK4 steps per period; shaded: jumps)")
     axes[-1, 0].set_xlabel("mesh frequency [Hz]")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_load_sharing(results: dict, path: str | Path, periods_shown: int = 3) -> Path:
+    """Dynamic factors of every mesh over a few periods; one panel per (case, frequency), paper Fig. 9 style."""
+    keys = list(results)
+    cases = sorted({case for case, _ in keys})
+    freqs = sorted({f for _, f in keys})
+    fig, axes = plt.subplots(len(cases), len(freqs), figsize=(5.5 * len(freqs), 3.6 * len(cases)), squeeze=False)
+    for r, case in enumerate(cases):
+        for c, f in enumerate(freqs):
+            ax = axes[r, c]
+            result, model_casadi = results[(case, f)]
+            traj, summary = result.trajectory, result.summary
+            period = 2 * np.pi / traj.omega
+            shown = traj.times >= traj.times[-1] - periods_shown * period
+            t = (traj.times[shown] - traj.times[shown][0]) / period
+            for mesh, (name, _, ifo, _) in zip(summary.meshes, mesh_indices(model_casadi)):
+                ax.plot(t, traj.outputs[shown, ifo] / summary.nominal_mesh_force_n,
+                        label=f"{name}: max {mesh.dynamic_factor_max:.3g}, share {mesh.share_mean:.3f}")
+            ax.set_title(f"case {case}, {f:g} Hz ({', '.join(m.regime for m in summary.meshes)})", fontsize=9)
+            ax.set_xlabel("time [mesh periods]")
+            ax.set_ylabel("dynamic factor")
+            ax.legend(fontsize=8)
+            ax.grid(alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)

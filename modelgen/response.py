@@ -16,7 +16,7 @@ from .analysis import DYNAMIC_FACTOR_DEFINITION, Jump, ResponseSummary, coordina
 from .errors import SolveError
 from .linear import StaticResult
 from .pipeline import Model
-from .solvers.integrate import SweepBranch, Trajectory, record, sweep, sweep_both
+from .solvers.integrate import IntegrationError, SweepBranch, Trajectory, record, sweep, sweep_both
 from .solvers.rk4 import check_steps
 
 
@@ -85,12 +85,23 @@ def simulate(model: Model, f_hz: float | None = None, omega: float | None = None
     maps = model.period_maps(settings.steps_per_period)
     x0, static = _start(model, state)
     p = model.casadi.parameter_vector(omega)
-    trajectory = record(maps, x0, p, settings.settle_periods, settings.record_periods)
     omega_h, length = model.scales()
+    try:
+        trajectory = record(maps, x0, p, settings.settle_periods, settings.record_periods)
+    except IntegrationError as exc:
+        raise IntegrationError(_where(exc, omega_h), exc.omega, exc.period_index) from None
     return SimulationResult(
         model.name, settings, trajectory, summarize(model.casadi, trajectory, omega_h, length, static), static,
         tuple(o.name for o in model.casadi.outputs), omega_h, length,
     )
+
+
+def _where(exc: IntegrationError, omega_h: float) -> str:
+    """The failure location in physical units."""
+    seconds = exc.period_index * 2 * np.pi / exc.omega / omega_h
+    hz = exc.omega * omega_h / (2 * np.pi)
+    return (f"non-finite state (NaN or overflow) at {hz:.6g} Hz (Omega/omega_h = {exc.omega:.6g}) "
+            f"within period {exc.period_index}, t <= {seconds:.6g} s")
 
 
 def _omega(model: Model, f_hz: float | None, omega: float | None) -> float:

@@ -34,6 +34,8 @@ def simulation_data(result) -> dict:
         "mesh_force_max_n": {k: m.force_max_n for k, m in meshes.items()},
         "static_mesh_force_n": {k: m.static_force_n for k, m in meshes.items()},
         "static_load_share": {k: m.static_share for k, m in meshes.items()},
+        "dynamic_load_share": {k: {"mean": m.share_mean, "min": m.share_min, "max": m.share_max}
+                               for k, m in meshes.items()},
         "nominal_mesh_force_n": s.nominal_mesh_force_n,
         "dynamic_factor_definition": DYNAMIC_FACTOR_DEFINITION,
         "periodicity": s.periodicity,

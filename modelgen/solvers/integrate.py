@@ -47,8 +47,10 @@ class Trajectory:
 
 def _check_finite(x: np.ndarray, omega: float, period_index: int) -> None:
     if not np.all(np.isfinite(x)):
+        t = period_index * 2 * np.pi / omega
         raise IntegrationError(
-            f"non-finite state at Omega/omega_h = {omega:.6g} after period {period_index}",
+            f"non-finite state (NaN or overflow) at Omega = {omega:.6g} within period {period_index}, "
+            f"model time t <= {t:.6g}",
             omega, period_index,
         )
 
