@@ -26,9 +26,16 @@ def _add_integration_options(parser: argparse.ArgumentParser, settle: int = 200,
     parser.add_argument("--steps-per-period", type=int, default=200, help="RK4 steps per period (default 200)")
 
 
+class _Parser(argparse.ArgumentParser):
+    """Argument errors as one line, like every other error."""
+
+    def error(self, message: str):
+        self.exit(2, f"modelgen: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="modelgen", description=__doc__.split("(")[0].strip())
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = _Parser(prog="modelgen", description=__doc__.split("(")[0].strip())
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("models", help="list the built-in models")
     p.add_argument("--json", action="store_true")
@@ -125,10 +132,12 @@ def cmd_params(args) -> int:
             "set": model.values.is_set(p.name),
         })
     if args.toml:
-        lines = [f"# parameters of {model.name}"]
+        lines = [f"# parameters of {model.name}; commented lines follow another parameter unless set"]
         for row in rows:
             value = f'"{row["value"]}"' if isinstance(row["value"], str) else repr(row["value"])
-            lines.append(f"{row['name']} = {value}  # {row['unit']} {row['description']}".rstrip())
+            follows = bool(row["inherits"]) and not row["set"]
+            line = f"{row['name']} = {value}  # {row['unit']} {row['description']}".rstrip()
+            lines.append(f"# {line} (follows {row['inherits']})" if follows else line)
         print("\n".join(lines))
         return 0
     lines = [f"parameters of {model.name}:", f"{'name':<16} {'value':>12} {'unit':<8} description"]
@@ -295,7 +304,8 @@ def _simulation_text(result, data: dict) -> str:
              f"(Omega/omega_h = {s.omega:.6g}; settle {result.settings.settle_periods}, record "
              f"{result.settings.record_periods} periods, {result.settings.steps_per_period} RK4 steps per period)",
              f"motion: {s.periodicity}", "",
-             f"{'coordinate':>10} {'max/w':>12} {'min/w':>12} {'rms/w':>12}"]
+             f"{'coordinate':>10} {'max/L':>12} {'min/L':>12} {'rms/L':>12}"
+             f"   (L = {result.length_scale:.4g} m)"]
     for name, v in s.coordinates.items():
         lines.append(f"{name:>10} {v['max']:12.6f} {v['min']:12.6f} {v['rms']:12.6f}")
     if s.meshes:
@@ -416,6 +426,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("modelgen: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into head, grep -m...: not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except Exception as exc:  # last resort: one line, traceback only on request
         if os.environ.get("MODELGEN_DEBUG"):
             raise

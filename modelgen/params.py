@@ -214,5 +214,11 @@ def read_toml(path: str | Path) -> dict:
             return tomllib.load(handle)
     except FileNotFoundError:
         raise ParameterError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise ParameterError(f"{path}: is a directory, not a TOML file") from None
+    except UnicodeDecodeError:
+        raise ParameterError(f"{path}: not a text (UTF-8) file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path}: malformed TOML: {exc}") from None
+    except OSError as exc:
+        raise ParameterError(f"{path}: cannot read: {exc.strerror}") from None

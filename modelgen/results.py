@@ -27,7 +27,7 @@ def simulation_data(result) -> dict:
         "u_min": s.u_min,
         "u_rms": {k: v["rms"] for k, v in s.coordinates.items()},
         "u_mean": {k: v["mean"] for k, v in s.coordinates.items()},
-        "coordinates_unit": "dimensionless (divided by the half backlash L)",
+        "coordinates_unit": "dimensionless: divided by the length scale L (half backlash of the first mesh)",
         "contact_regime": {k: m.regime for k, m in meshes.items()},
         "separation_fraction": {k: m.separation_fraction for k, m in meshes.items()},
         "dynamic_factor_max": {k: m.dynamic_factor_max for k, m in meshes.items()},
@@ -59,7 +59,7 @@ def sweep_data(result) -> dict:
         "omega_h": result.omega_h,
         "length_scale_m": result.length_scale,
         "coordinates": list(result.coordinate_names),
-        "coordinates_unit": "dimensionless (divided by the half backlash L)",
+        "coordinates_unit": "dimensionless: divided by the length scale L (half backlash of the first mesh)",
         "branches": branches,
         "jumps": [asdict(j) for j in result.jumps],
     }

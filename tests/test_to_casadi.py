@@ -9,6 +9,7 @@ laws, their closed forms written out here.
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import casadi as ca
@@ -332,6 +333,33 @@ def test_memoised_conversion_returns_the_same_graph():
     vector = convert.vector([X, expr])
     assert vector.shape == (2, 1)
     assert convert.vector([]).shape == (0, 1)
+
+
+@pytest.mark.skipif("parameters" not in inspect.signature(SympyToCasadi).parameters,
+                    reason="this SympyToCasadi has no parameter grouping")
+def test_grouping_parametric_factors_keeps_values():
+    """Declaring W, Z parameters regroups sums and products; the values must not change."""
+    c = sp.Symbol("c_u1", positive=True)
+    k = sp.Function("k_u1")(X)
+    definitions = {c: 2 * sp.sqrt(W) * Z, k: W * (1 + Z * sp.sin(X))}
+    exprs = [
+        X * W * Y * Z * sp.cos(W) + W**2 + Z - X,
+        k * Backlash(X, W) * Z / W + c * Y + sp.sin(W) * X**3 * sp.exp(Z),
+        sp.Piecewise((W * Z * X, X > W), (Z + W + Y, True)) * (W + Z + 1),
+        3 + W + sp.pi * Z + X * (W + Z),
+    ]
+    sx = _sx_symbols()
+    plain = SympyToCasadi(sx, definitions)
+    grouped = SympyToCasadi(sx, definitions, parameters={W, Z})
+    args = [sx[s] for s in SYMBOLS]
+    for expr in exprs:
+        f_plain = ca.Function("a", args, [plain(expr)])
+        f_grouped = ca.Function("b", args, [grouped(expr)])
+        for point in POINTS:
+            values = [point[s] for s in SYMBOLS]
+            reference = lambdify_value(expr.xreplace(definitions).xreplace(definitions), point)
+            assert_same(float(f_grouped(*values)), reference)
+            assert_same(float(f_plain(*values)), reference)
 
 
 # --------------------------------------------------------------------------- unknown nodes

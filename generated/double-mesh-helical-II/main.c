@@ -48,10 +48,14 @@ int main(int argc, char **argv) {
         return 2;
     }
     casadi_int sz_arg, sz_res, sz_iw, sz_w;
-    double_mesh_helical_II_rhs_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
-    if (sz_w > 4096 || sz_iw > 256) {
-        fprintf(stderr, "work arrays too small\n");
-        return 1;
+    int (*work[3])(casadi_int *, casadi_int *, casadi_int *, casadi_int *) = {
+        double_mesh_helical_II_rhs_work, double_mesh_helical_II_outputs_work, double_mesh_helical_II_scales_work};
+    for (int i = 0; i < 3; ++i) {
+        work[i](&sz_arg, &sz_res, &sz_iw, &sz_w);
+        if (sz_w > 4096 || sz_iw > 256) {
+            fprintf(stderr, "work arrays too small\n");
+            return 1;
+        }
     }
 
     double p[MODEL_N_PARAMS], sc[2];

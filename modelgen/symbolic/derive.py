@@ -162,13 +162,14 @@ def topology_to_lagrangian(
     first_gear = top.gear(first.gear_a)
     scaling = Scaling(
         time_scale=sp.sqrt(first.stiffness / (2 * first_gear.inertia / first_gear.base_radius**2)),
-        length_scale=first.half_backlash,
+        # The paper scales by the half backlash; a gap-free first mesh falls back to 1 micrometre.
+        length_scale=sp.Piecewise((first.half_backlash, first.half_backlash > 0), (sp.Float(1e-6), True)),
         time_note=(
             f"omega_h = sqrt(k_m/(2*m_{first_gear.name})) with k_m the mean stiffness of mesh "
             f"'{first.name}' and m_{first_gear.name} = J_{first_gear.name}/r_{first_gear.name}**2 "
             "(the paper's omega_h = sqrt(k_a1/2m_a1), m_a1 read as gear a1's mass on its base circle)"
         ),
-        length_note=f"half backlash of mesh '{first.name}'",
+        length_note=f"half backlash of mesh '{first.name}' (1 micrometre if that is zero)",
     )
     expanded = [sp.sympify(e).xreplace(dict(definitions)) for e in (kinetic, potential, dissipation, *forces)]
     used = set().union(*(e.free_symbols for e in expanded))

@@ -46,9 +46,17 @@ class _Builder:
         self.data = data
         self.rows: list[Parameter] = []
         self.named: dict[str, Parameter] = {}
-        zeta = data.get("damping", {}).get("zeta", 0.05)
-        self.rows.append(nonnegative("zeta", float(zeta), "", "damping ratio of every spring"))
-        for name, entry in data.get("parameters", {}).items():
+        damping = data.get("damping", {})
+        if not isinstance(damping, dict):
+            self.fail("[damping] must be a table")
+        zeta = self.number(damping.get("zeta", 0.05), "[damping] zeta")
+        if zeta < 0:
+            self.fail(f"[damping] zeta must be non-negative, got {zeta:g}")
+        self.rows.append(nonnegative("zeta", zeta, "", "damping ratio of every spring"))
+        parameters = data.get("parameters", {})
+        if not isinstance(parameters, dict):
+            self.fail("[parameters] must be a table")
+        for name, entry in parameters.items():
             entry = entry if isinstance(entry, dict) else {"value": entry}
             if "value" not in entry:
                 self.fail(f"parameter '{name}' needs a value")
@@ -91,6 +99,8 @@ def _entries(builder: _Builder, section: str) -> list[dict]:
         builder.fail(f"'{section}' must be an array of tables ([[{section}]])")
     required, optional = FIELDS[section]
     for i, entry in enumerate(entries):
+        if not isinstance(entry, dict):
+            builder.fail(f"'{section}' must be an array of tables ([[{section}]]), entry {i + 1} is not a table")
         label = f"{section} '{entry.get('name', entry.get('gear', i + 1))}'"
         missing = required - entry.keys()
         if missing:
@@ -148,6 +158,9 @@ def load_topology_definition(path: str | Path) -> ModelDefinition:
         recipe.append(("axial", b, (m, k, z), entry))
     for entry in _entries(builder, "mesh"):
         n = _ident(entry["name"])
+        terms = entry.get("n_fourier", 1)
+        if isinstance(terms, bool) or not isinstance(terms, int) or terms < 1:
+            builder.fail(f"mesh '{n}': n_fourier must be a positive integer, got {terms!r}")
         a, b = _two_gears(builder, entry, "mesh")
         fields = (
             builder.field(entry, "helix_angle_deg", f"beta_deg_{n}", "deg", f"helix angle of mesh '{n}'", default=0.0),

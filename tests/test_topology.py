@@ -1,0 +1,439 @@
+"""Topology validation and TOML topology files.
+
+Every invalid description must raise a ModelgenError subclass with a one-line
+message that names the offending element; the example topology file must give
+the same reduced dynamics as the built-in seed model; a user's own file must
+give the closed-form behaviour of the train it describes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import modelgen
+from modelgen.errors import ModelDefinitionError, ModelgenError
+from modelgen.linear import natural_modes, static_equilibrium
+from modelgen.numeric.codegen import virtual_machine
+from modelgen.pipeline import load_model
+from modelgen.symbolic.derive import topology_to_lagrangian
+from modelgen.symbolic.topology import AxialBody, Gear, Mesh, Shaft, Topology, Torque
+from modelgen.symbolic.topology_file import load_topology_definition
+
+EXAMPLE = Path(modelgen.__file__).parent / "examples" / "double_mesh_helical.toml"
+
+SYM = {name: sp.Symbol(name, real=True) for name in
+       ("J1", "J2", "J3", "r1", "r2", "r3", "m1", "m2", "k", "ks", "ka", "w", "beta", "kappa", "zeta", "phase", "T")}
+GOOD = {"J1": 0.09, "J2": 0.05, "J3": 0.07, "r1": 0.1, "r2": 0.07, "r3": 0.05, "m1": 36.0, "m2": 20.0, "k": 5e8,
+        "ks": 1e9, "ka": 1e9, "w": 8e-5, "beta": 15.0, "kappa": 0.2, "zeta": 0.05, "phase": 0.0, "T": 100.0}
+
+
+def values(**changes) -> dict[sp.Symbol, float]:
+    merged = {**GOOD, **changes}
+    return {SYM[name]: value for name, value in merged.items()}
+
+
+def mesh(name="m", a="p", b="g", **kw) -> Mesh:
+    s = SYM
+    fields = dict(helix_angle_deg=s["beta"], hand="right", stiffness=s["k"], kappa=s["kappa"],
+                  stiffness_model="sine", n_fourier=1, phase=s["phase"], half_backlash=s["w"],
+                  damping_ratio=s["zeta"])
+    fields.update(kw)
+    return Mesh(name, a, b, **fields)
+
+
+def topology(**changes) -> Topology:
+    """A valid helical pair on a shaft: gears p, g (meshing), q (on g's shaft), two axial bodies."""
+    s = SYM
+    fields = dict(
+        name="test-train",
+        gears=(Gear("p", s["J1"], s["r1"]), Gear("g", s["J2"], s["r2"]), Gear("q", s["J3"], s["r3"])),
+        shafts=(Shaft("s", "g", "q", s["ks"], s["r2"], s["zeta"]),),
+        axial_bodies=(AxialBody("A", s["m1"], s["ka"], ("p",), s["zeta"]),
+                      AxialBody("B", s["m2"], s["ka"], ("g", "q"), s["zeta"])),
+        meshes=(mesh(),),
+        torques=(Torque("p", s["T"]), Torque("q", s["T"] * s["r2"] / s["r1"])),
+    )
+    fields.update(changes)
+    return Topology(**fields)
+
+
+def assert_one_line_error(excinfo, *fragments):
+    message = str(excinfo.value)
+    assert isinstance(excinfo.value, ModelgenError)
+    assert message and "\n" not in message, message
+    for fragment in fragments:
+        assert fragment in message, (fragment, message)
+
+
+# --------------------------------------------------------------------------- Python API validation
+
+
+def test_valid_topology_passes_and_derives():
+    top = topology()
+    top.validate(values())
+    params = tuple(SYM.values())
+    spec = topology_to_lagrangian(top, params, {s.name: GOOD[s.name] for s in params})
+    assert [q.name for q in spec.coordinates] == ["theta_p", "theta_g", "theta_q", "z_A", "z_B"]
+
+
+@pytest.mark.parametrize("which, unknown", [("a", "x"), ("b", "gear7")])
+def test_mesh_naming_an_unknown_gear(which, unknown):
+    bad = mesh(a=unknown) if which == "a" else mesh(b=unknown)
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        topology(meshes=(bad,)).validate(values())
+    assert_one_line_error(excinfo, f"'{unknown}'", "mesh 'm'")
+
+
+def test_shaft_and_torque_naming_unknown_gears():
+    s = SYM
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        topology(shafts=(Shaft("s", "g", "nope", s["ks"], s["r2"], s["zeta"]),)).validate(values())
+    assert_one_line_error(excinfo, "'nope'", "shaft 's'")
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        topology(torques=(Torque("ghost", s["T"]),)).validate(values())
+    assert_one_line_error(excinfo, "'ghost'")
+
+
+def test_train_that_is_not_connected():
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        topology(shafts=()).validate(values())  # gear q is then linked to nothing
+    assert_one_line_error(excinfo, "not connected", "q")
+
+
+def test_gear_meshing_with_itself_and_duplicate_names():
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        topology(meshes=(mesh(b="p"),)).validate(values())
+    assert_one_line_error(excinfo, "itself")
+    s = SYM
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        topology(gears=(Gear("p", s["J1"], s["r1"]), Gear("p", s["J2"], s["r2"]))).validate(values())
+    assert_one_line_error(excinfo, "duplicate")
+
+
+def test_gear_on_two_axial_bodies():
+    s = SYM
+    bodies = (AxialBody("A", s["m1"], s["ka"], ("p", "g"), s["zeta"]),
+              AxialBody("B", s["m2"], s["ka"], ("g", "q"), s["zeta"]))
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        topology(axial_bodies=bodies).validate(values())
+    assert_one_line_error(excinfo, "'g'", "'A'", "'B'")
+
+
+@pytest.mark.parametrize("name, bad, fragment", [
+    ("J1", 0.0, "inertia of gear 'p'"),
+    ("J3", -0.1, "inertia of gear 'q'"),
+    ("r2", 0.0, "base radius of gear 'g'"),
+    ("m2", 0.0, "mass of axial body 'B'"),
+    ("m1", -3.0, "mass of axial body 'A'"),
+    ("k", 0.0, "stiffness of mesh 'm'"),
+    ("k", -5e8, "stiffness of mesh 'm'"),
+    ("ks", -1.0, "stiffness of shaft 's'"),
+    ("ka", 0.0, "axial stiffness of body"),
+    ("w", -1e-6, "half backlash of mesh 'm'"),
+    ("zeta", -0.01, "damping ratio"),
+    ("beta", 90.0, "helix angle of mesh 'm'"),
+    ("beta", 120.0, "helix angle of mesh 'm'"),
+    ("beta", -1.0, "helix angle of mesh 'm'"),
+    ("kappa", 1.0, "kappa of mesh 'm'"),
+])
+def test_physical_ranges(name, bad, fragment):
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        topology().validate(values(**{name: bad}))
+    assert_one_line_error(excinfo, fragment)
+
+
+@pytest.mark.parametrize("name, edge", [("w", 0.0), ("beta", 0.0), ("beta", 89.9), ("zeta", 0.0), ("kappa", 0.0)])
+def test_range_edges_that_are_allowed(name, edge):
+    topology().validate(values(**{name: edge}))
+
+
+def test_undeclared_symbol_in_a_field():
+    stray = sp.Symbol("mystery")
+    bad = topology(gears=(Gear("p", stray, SYM["r1"]),) + topology().gears[1:])
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        bad.validate(values())
+    assert_one_line_error(excinfo, "mystery")
+
+
+@pytest.mark.parametrize("field, value, fragment", [
+    ("hand", "up", "hand"), ("stiffness_model", "triangle", "stiffness model"),
+    ("damping", "coulomb", "damping"), ("n_fourier", 0, "n_fourier"),
+])
+def test_bad_mesh_options(field, value, fragment):
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        topology(meshes=(dataclasses.replace(mesh(), **{field: value}),)).validate(values())
+    assert_one_line_error(excinfo, fragment)
+
+
+# --------------------------------------------------------------------------- TOML files
+
+
+SPUR_TOML = """
+name = "my-spur"
+
+[parameters]
+k = {{ value = {k}, unit = "N/m" }}
+
+[[gear]]
+name = "p"
+inertia = {J1}
+base_radius = {r1}
+
+[[gear]]
+name = "g"
+inertia = {J2}
+base_radius = {r2}
+
+[[mesh]]
+name = "1"
+gears = ["p", "g"]
+stiffness = "k"
+half_backlash = {w}
+damping_ratio = {zeta}
+
+[[torque]]
+gear = "p"
+value = {T}
+role = "input"
+
+[[torque]]
+gear = "g"
+value = {T2}
+role = "load"
+"""
+SPUR = dict(k=4e8, J1=0.05, J2=0.12, r1=0.06, r2=0.11, w=5e-5, zeta=0.04, T=60.0)
+
+
+def spur_file(tmp_path: Path, text: str | None = None, **changes) -> Path:
+    numbers = {**SPUR, **changes}
+    numbers["T2"] = numbers["T"] * numbers["r2"] / numbers["r1"]
+    path = tmp_path / "spur.toml"
+    path.write_text(text if text is not None else SPUR_TOML.format(**numbers))
+    return path
+
+
+def test_user_spur_pair_file(tmp_path):
+    """A spur pair from a file: one DOF, f = sqrt(k/m_e)/(2 pi), damping ratio zeta, static k (u - w) = T/r1."""
+    model = load_model(str(spur_file(tmp_path)))
+    assert model.reduced.state_names == ("u_1",)
+    assert {"J_p", "J_g", "r_p", "r_g", "k", "w_1", "zeta_mesh_1", "T_p", "T_g"} <= set(model.casadi.parameter_names)
+    mean, linear = virtual_machine(model.mean_casadi), virtual_machine(model.linear_casadi)
+    p = model.mean_casadi.parameter_vector(0.0)
+    m_e = SPUR["J1"] * SPUR["J2"] / (SPUR["J1"] * SPUR["r2"] ** 2 + SPUR["J2"] * SPUR["r1"] ** 2)
+    modes = natural_modes(linear, p, 1)
+    assert modes.frequencies_hz == pytest.approx([np.sqrt(SPUR["k"] / m_e) / (2 * np.pi)], rel=1e-12)
+    assert modes.damping_ratios == pytest.approx([SPUR["zeta"]], rel=1e-10)
+    static = static_equilibrium(mean, linear, p)
+    assert static.mesh_force_n == pytest.approx((SPUR["T"] / SPUR["r1"],), rel=1e-10)
+    assert static.coordinates["u_1"] == pytest.approx(SPUR["w"] + SPUR["T"] / (SPUR["r1"] * SPUR["k"]), rel=1e-10)
+
+
+def test_user_file_parameters_can_be_overridden(tmp_path):
+    path = spur_file(tmp_path)
+    model = load_model(str(path), {"k": "9e8", "J_p": "0.08"})
+    m_e = 0.08 * SPUR["J2"] / (0.08 * SPUR["r2"] ** 2 + SPUR["J2"] * SPUR["r1"] ** 2)
+    modes = natural_modes(virtual_machine(model.linear_casadi), model.linear_casadi.parameter_vector(0.0), 1)
+    assert modes.frequencies_hz == pytest.approx([np.sqrt(9e8 / m_e) / (2 * np.pi)], rel=1e-12)
+
+
+def _raises_on_build(path: Path):
+    with pytest.raises(ModelgenError) as excinfo:
+        load_model(str(path)).spec
+    return excinfo
+
+
+def test_malformed_toml(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text('name = "x"\n[[gear]\nname = "p"\n')
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        load_topology_definition(path)
+    assert_one_line_error(excinfo, "malformed TOML", "broken.toml")
+
+
+def test_missing_topology_file(tmp_path):
+    with pytest.raises(ModelgenError) as excinfo:
+        load_model(str(tmp_path / "absent.toml"))
+    assert_one_line_error(excinfo, "absent.toml")
+
+
+def test_unknown_field(tmp_path):
+    text = SPUR_TOML.format(**SPUR, T2=1.0).replace("base_radius = 0.06", "base_radius = 0.06\nradius = 0.06")
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        load_model(str(spur_file(tmp_path, text)))
+    assert_one_line_error(excinfo, "unknown field", "radius", "gear 'p'")
+
+
+def test_unknown_section(tmp_path):
+    text = SPUR_TOML.format(**SPUR, T2=1.0) + '\n[[bearing]]\nname = "b"\n'
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        load_model(str(spur_file(tmp_path, text)))
+    assert_one_line_error(excinfo, "unknown section", "bearing")
+
+
+def test_missing_required_field(tmp_path):
+    text = SPUR_TOML.format(**SPUR, T2=1.0).replace("half_backlash = 5e-05\n", "")
+    assert "half_backlash" not in text
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        load_model(str(spur_file(tmp_path, text)))
+    assert_one_line_error(excinfo, "missing", "half_backlash")
+
+
+def test_reference_to_an_undeclared_parameter(tmp_path):
+    text = SPUR_TOML.format(**SPUR, T2=1.0).replace('stiffness = "k"', 'stiffness = "k_typo"')
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        load_model(str(spur_file(tmp_path, text)))
+    assert_one_line_error(excinfo, "k_typo")
+
+
+def test_non_numeric_field(tmp_path):
+    text = SPUR_TOML.format(**SPUR, T2=1.0).replace("inertia = 0.05", "inertia = true")
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        load_model(str(spur_file(tmp_path, text)))
+    assert_one_line_error(excinfo, "inertia", "number")
+
+
+MINIMAL_BODY = """
+[[gear]]
+name = "p"
+inertia = 0.05
+base_radius = 0.06
+
+[[gear]]
+name = "g"
+inertia = 0.12
+base_radius = 0.11
+
+[[mesh]]
+name = "1"
+gears = ["p", "g"]
+stiffness = 4e8
+half_backlash = 5e-5
+"""
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ('[damping]\nzeta = "abc"\n' + MINIMAL_BODY, "zeta"),
+    ("damping = 0.05\n" + MINIMAL_BODY, "damping"),
+    ("parameters = 5\n" + MINIMAL_BODY, "parameters"),
+    ('name = "x"\ngear = [1, 2]\n', "gear"),
+    ('torque = ["p"]\n' + MINIMAL_BODY, "torque"),
+], ids=["zeta-not-a-number", "damping-not-a-table", "parameters-not-a-table", "gear-not-tables",
+        "torque-not-tables"])
+def test_misshapen_sections_give_one_line_errors(tmp_path, text, fragment):
+    """Wrongly typed sections must be reported, not crash with a Python exception."""
+    path = tmp_path / "shape.toml"
+    path.write_text(text)
+    with pytest.raises(ModelgenError) as excinfo:
+        load_model(str(path)).spec
+    assert_one_line_error(excinfo, fragment)
+
+
+def test_minimal_body_is_valid(tmp_path):
+    path = tmp_path / "ok.toml"
+    path.write_text(MINIMAL_BODY)
+    assert load_model(str(path)).spec.coordinates
+
+
+@pytest.mark.parametrize("value", ['"three"', "2.5", "true"])
+def test_file_n_fourier_must_be_an_integer(tmp_path, value):
+    """The built-in models reject n_fourier = 2.5 ('needs an integer'); a file must not truncate it silently."""
+    text = SPUR_TOML.format(**SPUR, T2=1.0).replace(
+        'stiffness = "k"', f'stiffness = "k"\nstiffness_model = "square"\nn_fourier = {value}')
+    assert_one_line_error(_raises_on_build(spur_file(tmp_path, text)), "n_fourier")
+
+
+def test_file_mesh_naming_an_unknown_gear(tmp_path):
+    text = SPUR_TOML.format(**SPUR, T2=1.0).replace('gears = ["p", "g"]', 'gears = ["p", "x"]')
+    assert_one_line_error(_raises_on_build(spur_file(tmp_path, text)), "'x'")
+
+
+def test_file_train_not_connected(tmp_path):
+    text = SPUR_TOML.format(**SPUR, T2=1.0) + '\n[[gear]]\nname = "idle"\ninertia = 0.1\nbase_radius = 0.1\n'
+    assert_one_line_error(_raises_on_build(spur_file(tmp_path, text)), "not connected", "idle")
+
+
+@pytest.mark.parametrize("changes, fragment", [
+    ({"J1": -0.05}, "inertia of gear 'p'"),
+    ({"J2": 0.0}, "inertia of gear 'g'"),
+    ({"k": 0.0}, "stiffness of mesh '1'"),
+    ({"w": -1e-5}, "half backlash of mesh '1'"),
+])
+def test_file_physical_ranges(tmp_path, changes, fragment):
+    assert_one_line_error(_raises_on_build(spur_file(tmp_path, **changes)), fragment)
+
+
+@pytest.mark.parametrize("angle", [90.0, 95.0, -3.0])
+def test_file_helix_angle_out_of_range(tmp_path, angle):
+    text = SPUR_TOML.format(**SPUR, T2=1.0).replace('stiffness = "k"', f'stiffness = "k"\nhelix_angle_deg = {angle}')
+    assert_one_line_error(_raises_on_build(spur_file(tmp_path, text)), "helix angle")
+
+
+def test_file_set_override_out_of_range(tmp_path):
+    with pytest.raises(ModelgenError) as excinfo:
+        load_model(str(spur_file(tmp_path)), {"J_p": "-1"}).spec
+    assert_one_line_error(excinfo, "J_p")
+
+
+# --------------------------------------------------------------------------- the example file
+
+
+BUILTIN_TO_FILE = {"m1": "m_1", "m2": "m_2", "T1": "T_a1"}
+
+
+@pytest.fixture(scope="module")
+def example_model():
+    return load_model(str(EXAMPLE))
+
+
+def test_example_file_gives_the_builtin_reduced_dynamics(seed_case_1, example_model):
+    """Scaled rhs and outputs of the example file and of the built-in case I agree at random
+    states and random parameter values (parameter vectors mapped by name)."""
+    file_model = example_model
+    builtin, from_file = seed_case_1.casadi, file_model.casadi
+    assert file_model.reduced.state_names == seed_case_1.reduced.state_names
+    assert [d.coordinate for d in file_model.reduced.dependencies] == ["u4"]
+    vm_builtin, vm_file = virtual_machine(builtin), virtual_machine(from_file)
+    rng = np.random.default_rng(12)
+    n = builtin.n_dof
+    out_builtin = [o.name for o in builtin.outputs]
+    out_file = [o.name for o in from_file.outputs]
+    assert set(out_builtin) == set(out_file)
+    order = [out_file.index(name) for name in out_builtin]
+    for _ in range(10):
+        P = {
+            "Omega": rng.uniform(0.2, 3.0), "beta_deg": rng.uniform(5, 35), "r1": rng.uniform(0.05, 0.15),
+            "r2": rng.uniform(0.05, 0.15), "J_a1": rng.uniform(0.05, 0.15), "J_a2": rng.uniform(0.05, 0.15),
+            "J_b1": rng.uniform(0.05, 0.15), "J_b2": rng.uniform(0.05, 0.15), "m1": rng.uniform(20, 50),
+            "m2": rng.uniform(20, 50), "k_mesh": rng.uniform(3e8, 7e8), "k_shaft": rng.uniform(5e8, 2e9),
+            "k_axial": rng.uniform(5e8, 2e9), "w": rng.uniform(5e-5, 1e-4), "T1": rng.uniform(-200, 200),
+            "kappa": rng.uniform(0, 0.5), "zeta": rng.uniform(0.01, 0.1), "phase_1": rng.uniform(0, 6),
+            "phase_2": rng.uniform(0, 6),
+        }
+        mapped = {BUILTIN_TO_FILE.get(k, k): v for k, v in P.items()}
+        mapped["T_b1"] = P["T1"] * P["r2"] / P["r1"]  # the built-in load torque T1 r2 / r1 on b1
+        p_builtin = np.array([P[name] for name in builtin.parameter_names])
+        p_file = np.array([mapped[name] for name in from_file.parameter_names])
+        x = rng.normal(size=2 * n) * 2
+        tau = rng.uniform(0, 20)
+        a = vm_builtin.evaluate("rhs", tau, x, p_builtin).ravel()
+        b = vm_file.evaluate("rhs", tau, x, p_file).ravel()
+        assert np.allclose(a, b, rtol=1e-10, atol=1e-10 * np.abs(a).max())
+        oa = vm_builtin.evaluate("outputs", tau, x, p_builtin).ravel()
+        ob = vm_file.evaluate("outputs", tau, x, p_file).ravel()[order]
+        assert np.allclose(oa, ob, rtol=1e-10, atol=1e-10 * np.abs(oa).max())
+        assert vm_builtin.scales(p_builtin) == pytest.approx(vm_file.scales(p_file), rel=1e-13)
+
+
+def test_example_file_defaults_are_table_1(seed_case_1, example_model):
+    file_model = example_model
+    builtin = dict(zip(seed_case_1.casadi.parameter_names, seed_case_1.casadi.parameter_defaults))
+    from_file = dict(zip(file_model.casadi.parameter_names, file_model.casadi.parameter_defaults))
+    for name, value in builtin.items():
+        assert from_file[BUILTIN_TO_FILE.get(name, name)] == pytest.approx(value, rel=1e-15), name
+    assert from_file["T_b1"] == pytest.approx(builtin["T1"] * builtin["r2"] / builtin["r1"])
