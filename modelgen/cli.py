@@ -89,6 +89,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--measure", choices=("max", "amplitude", "rms"), default="max", help="plotted measure")
     p.add_argument("--serial", action="store_true", help="run up and down sweeps in one process")
 
+    p = sub.add_parser("hb", help="frequency response by harmonic balance and arclength continuation")
+    _add_model_options(p)
+    p.add_argument("--fmin", type=float, metavar="HZ")
+    p.add_argument("--fmax", type=float, metavar="HZ")
+    p.add_argument("--omega-min", type=float, help="lower end in rad per model time unit")
+    p.add_argument("--omega-max", type=float, help="upper end in rad per model time unit")
+    p.add_argument("--harmonics", type=int, default=10, help="number of harmonics H (default 10)")
+    p.add_argument("--samples", type=int, help="AFT time samples N (default max(64, 4H+1) as a power of two)")
+    p.add_argument("--nu", type=int, default=1, help="sub-harmonic order: base frequency Omega/nu")
+    p.add_argument("--param", metavar="NAME", help="continue in this parameter instead (needs --pmin/--pmax and --fm)")
+    p.add_argument("--pmin", type=float)
+    p.add_argument("--pmax", type=float)
+    p.add_argument("--fm", type=float, metavar="HZ", help="fixed mesh frequency for --param")
+    p.add_argument("--down", action="store_true", help="start at the upper end and continue downward")
+    p.add_argument("--ds", type=float, default=0.02, help="initial arclength step")
+    p.add_argument("--ds-max", type=float, default=0.05, help="largest arclength step")
+    p.add_argument("--max-steps", type=int, default=5000)
+    p.add_argument("--plot", metavar="FILE.png")
+    p.add_argument("--coordinates", help="comma-separated coordinates to plot (default: all)")
+    p.add_argument("--overlay-sweep", type=float, metavar="DF_HZ",
+                   help="also run up/down sweeps at this frequency step and draw them in the plot")
+
     p = sub.add_parser("loadshare", help="dynamic factors and load share of every mesh, cases I and II")
     _add_model_options(p)
     p.add_argument("--fm", default="550,1155", help="comma-separated mesh frequencies in Hz (default 550,1155)")
@@ -408,10 +430,93 @@ def cmd_loadshare(args) -> int:
     return 0
 
 
+def _omega_range(args, model):
+    import numpy as np
+
+    if args.fmin is not None or args.fmax is not None:
+        if args.fmin is None or args.fmax is None:
+            raise ModelgenError("give both --fmin and --fmax")
+        from .response import omega_from_hz
+
+        if args.fmin >= args.fmax:
+            raise ModelgenError(f"fmin must be below fmax, got {args.fmin:g} >= {args.fmax:g}")
+        return omega_from_hz(model, args.fmin), omega_from_hz(model, args.fmax)
+    if args.omega_min is None or args.omega_max is None:
+        raise ModelgenError("give --fmin/--fmax (Hz) or --omega-min/--omega-max")
+    if not 0 < args.omega_min < args.omega_max or not np.isfinite(args.omega_max):
+        raise ModelgenError(f"need 0 < omega-min < omega-max, got {args.omega_min:g}, {args.omega_max:g}")
+    return args.omega_min, args.omega_max
+
+
+def cmd_hb(args) -> int:
+    from .harmonic import frequency_response, parameter_response
+    from .results import response_data
+    from .solvers.hb import check_discretisation, default_samples
+
+    _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
+    samples = args.samples if args.samples is not None else default_samples(max(args.harmonics, 1))
+    check_discretisation(args.harmonics, samples, args.nu)
+    model = _model(args)
+    quiet = args.json or not sys.stderr.isatty()
+
+    def progress(n, lam):
+        if not quiet:
+            sys.stderr.write(f"\r[modelgen] continuation: {n} points, at {lam:.6g}   ")
+            sys.stderr.flush()
+
+    if not quiet:
+        print("[modelgen] compiling the harmonic-balance residual (cached after the first run)", file=sys.stderr)
+    if args.param:
+        if args.pmin is None or args.pmax is None or args.fm is None:
+            raise ModelgenError("--param needs --pmin, --pmax and --fm")
+        from .response import omega_from_hz
+
+        response = parameter_response(model, args.param, args.pmin, args.pmax, omega_from_hz(model, args.fm),
+                                      args.harmonics, samples, args.nu, args.ds, args.ds_max, args.max_steps,
+                                      progress=progress)
+    else:
+        lo, hi = _omega_range(args, model)
+        response = frequency_response(model, lo, hi, args.harmonics, samples, args.nu, args.ds, args.ds_max,
+                                      args.max_steps, "down" if args.down else "up", progress=progress)
+    if not quiet:
+        sys.stderr.write("\n")
+    data = response_data(response)
+    coordinates = args.coordinates.split(",") if args.coordinates else None
+    if args.plot:
+        from .plots import plot_response
+
+        sweep = None
+        if args.overlay_sweep and not args.param:
+            from .response import frequency_grid, sweep_frequencies
+
+            f = [pt.f_hz for pt in response.points]
+            sweep = sweep_frequencies(model, frequency_grid(min(f), max(f), df=args.overlay_sweep), "both")
+        data["plot"] = str(plot_response(response, args.plot, coordinates, sweep=sweep))
+    first = next(iter(response.points[0].coordinates)) if response.points else "?"
+    unit = "Hz" if not args.param else args.param
+    lines = [f"model {response.model}: harmonic balance H = {response.harmonics}, N = {response.samples}"
+             + (f", nu = {response.nu}" if response.nu > 1 else "")
+             + f"; {len(response.points)} points; {response.status}: {response.message}"]
+    for e in response.events:
+        where = f"{e.f_hz:.4f} Hz" if not args.param else f"{args.param} = {e.parameter:.8g}"
+        lines.append(f"{e.kind:>16} at {where} (Omega/omega_h = {e.omega:.8g}), {first} amplitude/L = "
+                     f"{e.coordinates[first]['amplitude']:.6g}")
+    if not response.events:
+        lines.append("no folds or bifurcations on this branch")
+    if "plot" in data:
+        lines.append(f"wrote {data['plot']}")
+    _emit(args, data, "\n".join(lines))
+    if response.status in ("stalled", "newton-failed"):
+        print(f"modelgen: error: continuation {response.status}: {response.message}; partial branch kept",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
 COMMANDS = {
     "models": cmd_models, "params": cmd_params, "derive": cmd_derive, "modes": cmd_modes,
     "static": cmd_static, "codegen": cmd_codegen, "report": cmd_report,
-    "simulate": cmd_simulate, "sweep": cmd_sweep, "loadshare": cmd_loadshare,
+    "simulate": cmd_simulate, "sweep": cmd_sweep, "loadshare": cmd_loadshare, "hb": cmd_hb,
 }
 
 

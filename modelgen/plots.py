@@ -155,3 +155,49 @@ def plot_load_sharing(results: dict, path: str | Path, periods_shown: int = 3) -
             ax.grid(alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def plot_response(response, path: str | Path, coordinates: list[str] | None = None, measure: str = "amplitude",
+                  sweep=None) -> Path:
+    """Continuation branch: stable solid, unstable dashed, folds and bifurcations marked, optional sweep overlay."""
+    names = coordinates or list(response.points[0].coordinates)
+    parameter = response.parameter
+    x_of = (lambda pt: pt.f_hz) if parameter is None else (lambda pt: pt.parameter)
+    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.8 * len(names)), sharex=True, squeeze=False)
+    markers = {"fold": ("o", "k"), "period-doubling": ("s", "tab:purple"), "neimark-sacker": ("D", "tab:green"),
+               "branch-point": ("x", "tab:orange")}
+    for ax, name in zip(axes[:, 0], names):
+        if sweep is not None:
+            for branch in sweep.branches:
+                columns = sweep.table(branch)
+                ax.plot(columns["f_hz"], columns[f"{name}_{measure}"], ".", ms=3, alpha=0.6,
+                        color="tab:blue" if branch.direction == "up" else "tab:red", label=f"sweep {branch.direction}")
+        xs = np.array([x_of(pt) for pt in response.points])
+        ys = np.array([pt.coordinates[name][measure] for pt in response.points])
+        stable = np.array([bool(pt.stable) if pt.stable is not None else True for pt in response.points])
+        start = 0
+        for i in range(1, len(xs) + 1):
+            if i == len(xs) or stable[i] != stable[start]:
+                segment = slice(start, min(i + 1, len(xs)))
+                ax.plot(xs[segment], ys[segment], color="k", lw=1.3, ls="-" if stable[start] else "--")
+                start = i
+        for kind, (marker, color) in markers.items():
+            events = [e for e in response.events if e.kind == kind]
+            if events:
+                ex = [e.f_hz if parameter is None else e.parameter for e in events]
+                ax.plot(ex, [e.coordinates[name][measure] for e in events], marker, color=color, ms=6,
+                        mfc="none" if kind == "fold" else color, label=kind)
+        ax.set_ylabel(f"{name} {measure} / L")
+        ax.grid(alpha=0.3)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    from matplotlib.lines import Line2D
+
+    handles += [Line2D([], [], color="k", ls="-"), Line2D([], [], color="k", ls="--")]
+    labels += ["stable (HB)", "unstable (HB)"]
+    unique = dict(zip(labels, handles))
+    axes[0, 0].legend(unique.values(), unique.keys(), fontsize=8)
+    axes[0, 0].set_title(f"{response.model}: harmonic balance H = {response.harmonics}, N = {response.samples}"
+                         + (f", nu = {response.nu}" if response.nu > 1 else ""))
+    axes[-1, 0].set_xlabel("mesh frequency [Hz]" if parameter is None else parameter)
+    fig.tight_layout()
+    return _save(fig, path)

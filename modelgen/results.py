@@ -90,3 +90,42 @@ def write_sweep(result, path: str | Path) -> Path:
     else:
         raise ModelgenError(f"unknown output format '{path.suffix}' (use .json, .csv or .npz)")
     return path
+
+
+def _event_data(event, first: str | None) -> dict:
+    data = {"type": event.kind, "f_hz": event.f_hz, "omega": event.omega,
+            "amplitudes": {k: v["amplitude"] for k, v in event.coordinates.items()},
+            "max_multiplier": event.max_multiplier}
+    if event.parameter is not None:
+        data["parameter_value"] = event.parameter
+    if first is not None:
+        data["amplitude"] = event.coordinates[first]["amplitude"]
+        data["coordinate"] = first
+    return data
+
+
+def response_data(response) -> dict:
+    """JSON of a continuation branch: points, folds, other bifurcations."""
+    first = next(iter(response.points[0].coordinates)) if response.points else None
+    branch = []
+    for pt in response.points:
+        entry = {"f_hz": pt.f_hz, "omega": pt.omega,
+                 "amplitudes": {k: v["amplitude"] for k, v in pt.coordinates.items()},
+                 "max": {k: v["max"] for k, v in pt.coordinates.items()},
+                 "min": {k: v["min"] for k, v in pt.coordinates.items()},
+                 "stable": pt.stable, "max_multiplier": pt.max_multiplier}
+        if pt.parameter is not None:
+            entry["parameter_value"] = pt.parameter
+        branch.append(entry)
+    return {
+        "model": response.model,
+        "method": "harmonic balance (AFT) + pseudo-arclength continuation, Hill stability",
+        "harmonics": response.harmonics, "samples": response.samples, "nu": response.nu,
+        "parameter": response.parameter or "Omega",
+        "omega_h": response.omega_h, "length_scale_m": response.length_scale,
+        "coordinates_unit": "dimensionless: divided by the length scale L (half backlash of the first mesh)",
+        "status": response.status, "message": response.message,
+        "branch": branch,
+        "folds": [_event_data(e, first) for e in response.folds],
+        "bifurcations": [_event_data(e, first) for e in response.bifurcations],
+    }

@@ -79,27 +79,32 @@ def hand_frequencies(P):
     return np.sqrt(eigenvalues[1:]) / (2 * np.pi), vectors[:, 1:]
 
 
-def hand_statics(P, case: str):
-    """Static deflections with both meshes in contact, the rigid rotation fixed by th_a1 = 0.
+def hand_statics(P, case: str, contact=(True, True)):
+    """Static deflections, the rigid rotation fixed by th_a1 = 0.
 
-    Mesh j in positive contact: V_j = k_j (u_j - w)^2 / 2, so K q = Q + sum_j k_j w a_j.
-    In negative contact (T1 < 0) u_j + w replaces u_j - w.
+    Mesh j in positive contact: V_j = k_j (u_j - w_j)^2 / 2, so K q = Q + sum_j k_j w_j a_j.
+    In negative contact (T1 < 0) u_j + w_j replaces u_j - w_j; a mesh inside its gap
+    (contact[j] False) contributes nothing.
     """
-    _, K, _, A, k = physical_matrices(P)
-    w = P["w"]
+    M, _, _, A, k = physical_matrices(P)
+    w = np.array([element(P, "w_1", "w"), element(P, "w_2", "w")])
+    k_active = k.copy()
+    k_active[:2] *= np.array(contact, dtype=float)
+    K = A.T @ np.diag(k_active) @ A
     sign = np.sign(P["T1"])
     Q = np.zeros(6)
     Q[0] = P["T1"]
     Q[2 if case == "I" else 3] = P["T1"] * P["r2"] / P["r1"]
-    b = Q + sign * w * (k[0] * A[0] + k[1] * A[1])
+    b = Q + sign * (k_active[0] * w[0] * A[0] + k_active[1] * w[1] * A[1])
     e0 = np.eye(6)[0]
     system = np.block([[K, e0[:, None]], [e0[None, :], np.zeros((1, 1))]])
     solution = np.linalg.solve(system, np.concatenate([b, [0.0]]))
     q, multiplier = solution[:6], solution[6]
     assert abs(multiplier) < 1e-9 * abs(P["T1"])  # the loads are balanced: no reaction needed
     s = A @ q
-    assert np.all(sign * s[:2] > w)  # both meshes really are in contact
-    forces = k[:2] * (s[:2] - sign * w)
+    for j in range(2):  # the assumed contact pattern is the actual one
+        assert (sign * s[j] > w[j]) if contact[j] else (abs(s[j]) < w[j])
+    forces = np.where(contact, k[:2] * (s[:2] - sign * w), 0.0)
     return dict(zip(SEED_ROWS, s)), forces
 
 
@@ -253,6 +258,20 @@ def test_static_solution_equals_hand_statics(request, fixture, case, values):
     scale = max(abs(v) for v in deflections.values())
     for name in SEED_ROWS:
         assert result.coordinates[name] == pytest.approx(deflections[name], rel=1e-9, abs=1e-9 * scale)
+
+
+def test_mesh_with_a_larger_backlash_stays_in_its_gap():
+    """w_2 = 1 mm: mesh 2 never closes under the static load, so mesh 1 carries everything,
+    F1 = T1 / (r1 cos(beta)), and the shafts are not twisted."""
+    model = load_model("double-mesh-helical", {"w_2": "1e-3"})
+    P = {**SEED_DEFAULTS, "w_1": 8e-5, "w_2": 1e-3}
+    result = statics_of(model)
+    deflections, forces = hand_statics(P, "I", contact=(True, False))
+    assert forces[0] == pytest.approx(100.0 / (0.1 * np.cos(np.radians(15.0))), rel=1e-12)
+    assert result.mesh_force_n == pytest.approx(tuple(forces), rel=1e-9, abs=1e-9)
+    assert result.load_share == pytest.approx((1.0, 0.0), abs=1e-12)
+    for name in SEED_ROWS:
+        assert result.coordinates[name] == pytest.approx(deflections[name], rel=1e-9, abs=1e-15)
 
 
 def test_case_I_shares_the_load_unequally(seed_case_1):

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.linalg
 import sympy as sp
 
 import modelgen
@@ -240,6 +241,66 @@ def test_user_file_parameters_can_be_overridden(tmp_path):
     m_e = 0.08 * SPUR["J2"] / (0.08 * SPUR["r2"] ** 2 + SPUR["J2"] * SPUR["r1"] ** 2)
     modes = natural_modes(virtual_machine(model.linear_casadi), model.linear_casadi.parameter_vector(0.0), 1)
     assert modes.frequencies_hz == pytest.approx([np.sqrt(9e8 / m_e) / (2 * np.pi)], rel=1e-12)
+
+
+GEAR_SHAFT_TOML = """
+[[gear]]
+name = "p"
+inertia = 0.04
+base_radius = 0.05
+
+[[gear]]
+name = "g"
+inertia = 0.2
+base_radius = 0.12
+
+[[gear]]
+name = "q"
+inertia = 0.03
+base_radius = 0.03
+
+[[mesh]]
+name = "1"
+gears = ["p", "g"]
+stiffness = 4e8
+half_backlash = 5e-5
+
+[[shaft]]
+name = "s"
+gears = ["g", "q"]
+stiffness = 6e8
+
+[[torque]]
+gear = "p"
+value = 30.0
+
+[[torque]]
+gear = "q"
+value = 72.0
+"""
+
+
+def test_file_shaft_twist_radius_defaults_to_its_first_gear(tmp_path):
+    """Shaft g-q without a radius: u_s = r_g (th_g - th_q), torsional stiffness k_s r_g^2.
+    Hand model in (th_p, th_g, th_q): K = k a a^T + k_s b b^T, a = (r_p, r_g, 0), b = r_g (0, 1, -1)."""
+    path = tmp_path / "three.toml"
+    path.write_text(GEAR_SHAFT_TOML)
+    model = load_model(str(path))
+    a = np.array([0.05, 0.12, 0.0])
+    b = 0.12 * np.array([0.0, 1.0, -1.0])
+    K = 4e8 * np.outer(a, a) + 6e8 * np.outer(b, b)
+    M = np.diag([0.04, 0.2, 0.03])
+    eigenvalues = scipy.linalg.eigh(K, M, eigvals_only=True)
+    assert abs(eigenvalues[0]) < 1e-9 * eigenvalues[-1]
+    mean, linear = virtual_machine(model.mean_casadi), virtual_machine(model.linear_casadi)
+    p = model.mean_casadi.parameter_vector(0.0)
+    modes = natural_modes(linear, p, 1)
+    assert np.sort(modes.frequencies_hz) == pytest.approx(np.sqrt(eigenvalues[1:]) / (2 * np.pi), rel=1e-9)
+    static = static_equilibrium(mean, linear, p)
+    # statics of gear q: T_q - dV/dth_q = T_q + k_s r_g u_s = 0, so u_s = -T_q / (r_g k_s);
+    # of gear p: the mesh force is T_p / r_p
+    assert static.mesh_force_n == pytest.approx((30.0 / 0.05,), rel=1e-10)
+    assert static.coordinates["u_s"] == pytest.approx(-72.0 / (0.12 * 6e8), rel=1e-10)
 
 
 def _raises_on_build(path: Path):

@@ -21,7 +21,7 @@ from ..symbolic.reduce import ReducedModel
 from .to_casadi import SympyToCasadi
 
 FORMS = ("scaled", "si")
-FUNCTION_ROLES = ("rhs", "jac_x", "jac_p", "outputs")
+FUNCTION_ROLES = ("rhs", "jac_x", "jac_p", "jac_t", "outputs")
 
 
 @dataclass(frozen=True)
@@ -120,6 +120,7 @@ def build_casadi_model(reduced: ReducedModel, instance_name: str | None = None) 
     add("rhs", "si", rhs_si)
     add("jac_x", "si", ca.jacobian(rhs_si, x))
     add("jac_p", "si", ca.jacobian(rhs_si, p))
+    add("jac_t", "si", ca.jacobian(rhs_si, t))
     add("outputs", "si", out_si)
 
     scaled_accel, scaled_outputs, scaled_symbols = _scaled_equations(reduced, exprs)
@@ -131,6 +132,7 @@ def build_casadi_model(reduced: ReducedModel, instance_name: str | None = None) 
     add("rhs", "scaled", rhs_scaled)
     add("jac_x", "scaled", ca.jacobian(rhs_scaled, x))
     add("jac_p", "scaled", ca.jacobian(rhs_scaled, p))
+    add("jac_t", "scaled", ca.jacobian(rhs_scaled, t))
     add("outputs", "scaled", convert_scaled.vector(scaled_outputs))
     scales = f"{prefix}_scales"
     fns[scales] = ca.Function(scales, [p], [ca.vertcat(omega_h, length)], ["p"], ["scales"])

@@ -15,6 +15,8 @@ Functions (all on the scaled form, p[0] = Omega / omega_h):
     can start at t = 0);
 ``<c>_periods(x0, p) -> X``
     ``block`` periods; column k is the state after period k + 1 (Poincare samples);
+``<c>_monodromy(x0, p) -> (x_T, M)``
+    one period and its Jacobian with respect to x0 (the monodromy matrix);
 ``<c>_trajectory(x0, p) -> (Z, Y)``
     one period with every step: Z = [t; x] at the N + 1 step times, Y the
     model outputs there.
@@ -56,6 +58,11 @@ class PeriodMaps:
     def periods(self, x0, p) -> np.ndarray:
         """States after each of ``block`` periods, shape (block, n)."""
         return np.array(self.functions[self.name("periods")](x0, p), dtype=float).T
+
+    def monodromy(self, x0, p) -> tuple[np.ndarray, np.ndarray]:
+        """State after one period and the monodromy matrix d x_T / d x0 (AD through the RK4 steps)."""
+        xT, M = self.functions[self.name("monodromy")](x0, p)
+        return np.array(xT, dtype=float).ravel(), np.array(M, dtype=float)
 
     def trajectory(self, x0, p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Times (N+1,), states (N+1, n) and outputs (N+1, n_out) over one period."""
@@ -99,10 +106,12 @@ def build_period_maps(model: CasadiModel, steps_per_period: int, block: int = DE
     period = ca.Function(f"{c_name}_period", [x0, pm], [Z[1:, -1]], ["x0", "p"], ["xT"])
     periods = period.mapaccum(f"{c_name}_periods", int(block))
     periods = ca.Function(f"{c_name}_periods", [x0, pm], [periods(x0, pm)], ["x0", "p"], ["X"])
+    xT = Z[1:, -1]
+    monodromy = ca.Function(f"{c_name}_monodromy", [x0, pm], [xT, ca.jacobian(xT, x0)], ["x0", "p"], ["xT", "M"])
     Z_full = ca.horzcat(ca.vertcat(0, x0), Z)
     Y = outputs.map(N + 1)(Z_full[0, :], Z_full[1:, :], pm)
     trajectory = ca.Function(f"{c_name}_trajectory", [x0, pm], [Z_full, Y], ["x0", "p"], ["Z", "Y"])
-    functions = {f.name(): f for f in (period, periods, trajectory)}
+    functions = {f.name(): f for f in (period, periods, trajectory, monodromy)}
     return PeriodMaps(model, N, int(block), c_name, functions)
 
 
@@ -110,7 +119,7 @@ def compile_period_maps(maps: PeriodMaps) -> PeriodMaps:
     """Generate C for the period maps, compile (cached) and load them."""
     if find_compiler() is None:
         return maps
-    names = [maps.name(r) for r in ("period", "periods", "trajectory")]
+    names = [maps.name(r) for r in ("period", "periods", "trajectory", "monodromy")]
     files = generate_c(maps.c_name, [maps.functions[n] for n in names])
     library = compile_source(maps.c_name, files[f"{maps.c_name}.c"])
     return PeriodMaps(maps.model, maps.steps_per_period, maps.block, maps.c_name,

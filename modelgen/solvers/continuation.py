@@ -1,0 +1,283 @@
+"""Pseudo-arclength continuation of R(x, lam) = 0, knowing only residuals and Jacobians.
+
+Problem protocol (any discretisation of periodic orbits plugs in):
+
+    problem.residual(x, lam) -> R                       (n,)
+    problem.jacobian(x, lam) -> (R, dR/dx, dR/dlam)      (n,), (n, n), (n,)
+
+An optional ``monitor(x, lam) -> multipliers`` (complex Floquet multipliers)
+gives stability at every point; bifurcations are detected from sign changes of
+test functions between consecutive points and located by the Illinois method
+on the arclength, each trial point corrected onto the branch (not the midpoint
+of two steps):
+
+* fold (turning point in lam): the lam-component of the tangent changes sign;
+* period doubling: a real multiplier crosses -1;
+* Neimark-Sacker: a complex pair crosses the unit circle;
+* branch point: a real multiplier crosses +1 without a fold.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Callable, Protocol
+
+import numpy as np
+
+from ..errors import SolveError
+
+
+class Problem(Protocol):
+    def residual(self, x: np.ndarray, lam: float) -> np.ndarray: ...
+
+    def jacobian(self, x: np.ndarray, lam: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Step control and stopping; ``lam_min``/``lam_max`` bound the branch."""
+
+    lam_min: float
+    lam_max: float
+    ds: float = 0.02
+    ds_min: float = 1e-7
+    ds_max: float = 0.1
+    max_steps: int = 5000
+    newton_tol: float = 1e-10
+    newton_max_iter: int = 10
+    target_iterations: int = 3
+    lam_scale: float = 1.0
+    locate_tol: float = 1e-10
+
+    def __post_init__(self) -> None:
+        if not self.lam_min < self.lam_max:
+            raise SolveError(f"continuation range is empty: {self.lam_min:g} >= {self.lam_max:g}")
+        if not 0 < self.ds_min <= self.ds <= self.ds_max:
+            raise SolveError("continuation steps need 0 < ds_min <= ds <= ds_max")
+
+
+@dataclass(frozen=True)
+class Point:
+    x: np.ndarray
+    lam: float
+    tangent: np.ndarray = field(repr=False)
+    iterations: int = 0
+    multipliers: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def stable(self) -> bool | None:
+        if self.multipliers is None:
+            return None
+        return bool(np.all(np.abs(self.multipliers) < 1 + 1e-6))
+
+    @property
+    def max_multiplier(self) -> float | None:
+        return None if self.multipliers is None else float(np.max(np.abs(self.multipliers)))
+
+
+@dataclass(frozen=True)
+class Event:
+    kind: str  # "fold", "period-doubling", "neimark-sacker", "branch-point"
+    point: Point
+    after_index: int  # the event lies between points[after_index] and points[after_index + 1]
+
+
+@dataclass(frozen=True)
+class Branch:
+    points: tuple[Point, ...]
+    events: tuple[Event, ...]
+    status: str  # "completed", "max-steps", "stalled", "newton-failed"
+    message: str
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("completed", "max-steps")
+
+
+class _Corrector:
+    def __init__(self, problem: Problem, settings: Settings):
+        self.problem, self.settings = problem, settings
+
+    def scaled(self, x, lam):
+        return np.concatenate([x, [lam / self.settings.lam_scale]])
+
+    def split(self, u):
+        return u[:-1], u[-1] * self.settings.lam_scale
+
+    def newton_fixed_lam(self, x, lam):
+        for it in range(1, self.settings.newton_max_iter + 3):
+            R, Jx, _ = self.problem.jacobian(x, lam)
+            if not np.all(np.isfinite(R)):
+                raise SolveError(f"non-finite residual at lam = {lam:.8g}")
+            dx = np.linalg.lstsq(Jx, -R, rcond=None)[0]
+            x = x + dx
+            if np.max(np.abs(dx)) < self.settings.newton_tol * (1 + np.max(np.abs(x))):
+                R = self.problem.residual(x, lam)
+                if np.max(np.abs(R)) < 1e3 * self.settings.newton_tol * (1 + np.max(np.abs(x))):
+                    return x, it
+        raise SolveError(f"Newton did not converge at the start, lam = {lam:.8g}")
+
+    def augmented(self, u):
+        x, lam = self.split(u)
+        R, Jx, Jl = self.problem.jacobian(x, lam)
+        return R, np.hstack([Jx, (Jl * self.settings.lam_scale)[:, None]])
+
+    def tangent(self, u, previous):
+        _, A = self.augmented(u)
+        M = np.vstack([A, previous])
+        rhs = np.zeros(len(u))
+        rhs[-1] = 1.0
+        t = np.linalg.solve(M, rhs)
+        t /= np.linalg.norm(t)
+        return t if t @ previous >= 0 else -t
+
+    def correct(self, u_pred, t):
+        """Newton on [R(u); t . (u - u_pred)] = 0; returns (u, iterations) or None."""
+        u = u_pred.copy()
+        for it in range(1, self.settings.newton_max_iter + 1):
+            R, A = self.augmented(u)
+            if not np.all(np.isfinite(R)) or not np.all(np.isfinite(A)):
+                return None
+            F = np.concatenate([R, [t @ (u - u_pred)]])
+            try:
+                du = np.linalg.solve(np.vstack([A, t]), -F)
+            except np.linalg.LinAlgError:
+                return None
+            u = u + du
+            if np.max(np.abs(du)) < self.settings.newton_tol * (1 + np.max(np.abs(u))):
+                R, _ = self.augmented(u)
+                if np.max(np.abs(R)) < 1e3 * self.settings.newton_tol * (1 + np.max(np.abs(u))):
+                    return u, it
+        return None
+
+
+def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Settings,
+                    direction: int = 1, monitor: Callable | None = None,
+                    progress: Callable[[int, float], None] | None = None) -> Branch:
+    """Trace a branch from (x0, lam0) toward increasing (direction=1) or decreasing lam.
+
+    Never raises on a failure along the way: the branch so far is returned
+    with ``status`` and a ``message`` saying where it stopped.
+    """
+    c = _Corrector(problem, settings)
+    x, _ = c.newton_fixed_lam(np.asarray(x0, dtype=float), float(lam0))
+    u = c.scaled(x, lam0)
+    guess = np.zeros(len(u))
+    guess[-1] = direction
+    t = c.tangent(u, guess)
+    points = [_point(c, u, t, 0, monitor)]
+    events: list[Event] = []
+    ds = settings.ds
+    status, message = "max-steps", f"stopped after {settings.max_steps} steps"
+    for step in range(settings.max_steps):
+        result = None
+        while ds >= settings.ds_min:
+            result = c.correct(u + ds * t, t)
+            if result is not None:
+                break
+            ds /= 2
+        if result is None:
+            x_last, lam_last = c.split(u)
+            status = "stalled"
+            message = f"step size fell below {settings.ds_min:g} at lam = {lam_last:.8g} (Newton failed)"
+            break
+        u_new, iterations = result
+        t_new = c.tangent(u_new, t)
+        new_point = _point(c, u_new, t_new, iterations, monitor)
+        events += _events(c, points[-1], new_point, u, t, u_new, ds, len(points) - 1, monitor)
+        points.append(new_point)
+        u, t = u_new, t_new
+        if progress is not None:
+            progress(len(points), new_point.lam)
+        if not settings.lam_min <= new_point.lam <= settings.lam_max:
+            status, message = "completed", f"left the range [{settings.lam_min:g}, {settings.lam_max:g}]"
+            break
+        factor = np.clip(settings.target_iterations / max(iterations, 1), 0.5, 2.0)
+        ds = float(np.clip(ds * factor, settings.ds_min, settings.ds_max))
+    return Branch(tuple(points), tuple(events), status, message)
+
+
+def _point(c: _Corrector, u, t, iterations, monitor) -> Point:
+    x, lam = c.split(u)
+    multipliers = monitor(x, lam) if monitor is not None else None
+    return Point(x, lam, t, iterations, multipliers)
+
+
+def _outside(multipliers: np.ndarray, kind: str) -> int:
+    """Number of multipliers of a kind outside the unit circle."""
+    tol = 1e-9
+    real = np.abs(multipliers.imag) <= 1e-7 * np.maximum(1, np.abs(multipliers))
+    outside = np.abs(multipliers) > 1 + tol
+    if kind == "period-doubling":
+        return int(np.sum(outside & real & (multipliers.real < 0)))
+    if kind == "neimark-sacker":
+        return int(np.sum(outside & ~real))
+    return int(np.sum(outside & real & (multipliers.real > 0)))
+
+
+def _test_value(point: Point, kind: str) -> float:
+    """Scalar whose sign change marks the event."""
+    if kind == "fold":
+        return float(point.tangent[-1])
+    mu = point.multipliers
+    real = np.abs(mu.imag) <= 1e-7 * np.maximum(1, np.abs(mu))
+    if kind == "period-doubling":
+        candidates = mu[real & (mu.real < 0)]
+    elif kind == "neimark-sacker":
+        candidates = mu[~real]
+    else:
+        candidates = mu[real & (mu.real > 0)]
+    if len(candidates) == 0:
+        return -1.0
+    return float(np.max(np.abs(candidates)) - 1)
+
+
+def _events(c, before: Point, after: Point, u, t, u_new, ds, index, monitor) -> list[Event]:
+    found = []
+    kinds = []
+    if np.sign(before.tangent[-1]) != np.sign(after.tangent[-1]):
+        kinds.append("fold")
+    if before.multipliers is not None and after.multipliers is not None:
+        for kind in ("period-doubling", "neimark-sacker", "branch-point"):
+            if _outside(before.multipliers, kind) != _outside(after.multipliers, kind):
+                if kind == "branch-point" and "fold" in kinds:
+                    continue  # a real multiplier through +1 at a fold is the fold itself
+                kinds.append(kind)
+    for kind in kinds:
+        located = _locate(c, u, t, ds, kind, before, after, monitor)
+        found.append(Event(kind, located, index))
+    return found
+
+
+def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor) -> Point:
+    """Illinois iteration on the arclength s in (0, ds) for the event's test function."""
+    f_a, f_b = _test_value(before, kind), _test_value(after, kind)
+    a, b = 0.0, ds
+    best = after
+    side = 0
+    for _ in range(60):
+        s = b - f_b * (b - a) / (f_b - f_a) if f_b != f_a else 0.5 * (a + b)
+        if not a < s < b:
+            s = 0.5 * (a + b)
+        result = c.correct(u + s * t, t)
+        if result is None:
+            break
+        u_s, iterations = result
+        point = _point(c, u_s, c.tangent(u_s, t), iterations, monitor if kind != "fold" else None)
+        if kind == "fold" and monitor is not None:
+            point = replace(point, multipliers=monitor(*c.split(u_s)))
+        f_s = _test_value(point, kind)
+        best = point
+        if abs(b - a) < c.settings.locate_tol * max(ds, 1e-12) or f_s == 0:
+            break
+        if np.sign(f_s) == np.sign(f_b):
+            b, f_b = s, f_s
+            if side == -1:
+                f_a /= 2
+            side = -1
+        else:
+            a, f_a = s, f_s
+            if side == 1:
+                f_b /= 2
+            side = 1
+    return best

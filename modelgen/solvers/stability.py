@@ -1,0 +1,50 @@
+"""Floquet multipliers: Hill's method for harmonic balance, eigenvalues of a monodromy matrix."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _centroids(vectors: np.ndarray, n_dof: int, H: int) -> np.ndarray:
+    """Mean harmonic index of each Hill eigenvector in the complex exponential basis.
+
+    A Floquet exponent appears in the truncated Hill spectrum once per harmonic
+    shift (lambda + i k w); the copy that belongs to the exponent itself has its
+    eigenvector centred on harmonic 0.
+    """
+    m = 2 * H + 1
+    q = vectors[: n_dof * m]  # position part of the companion eigenvectors
+    weights = np.zeros((2 * H + 1, q.shape[1]))
+    for i in range(n_dof):
+        block = q[i * m:(i + 1) * m]
+        weights[H] += np.abs(block[0]) ** 2
+        for k in range(1, H + 1):
+            a, b = block[2 * k - 1], block[2 * k]
+            weights[H + k] += np.abs((a - 1j * b) / 2) ** 2
+            weights[H - k] += np.abs((a + 1j * b) / 2) ** 2
+    index = np.arange(-H, H + 1)[:, None]
+    return (index * weights).sum(axis=0) / np.maximum(weights.sum(axis=0), 1e-300)
+
+
+def hill_exponents(J: np.ndarray, delta1: np.ndarray, n_dof: int, H: int) -> np.ndarray:
+    """The 2 n_dof Floquet exponents of (J + lambda Delta_1 + lambda^2) q = 0, chosen by eigenvector centring."""
+    size = J.shape[0]
+    companion = np.block([[np.zeros((size, size)), np.eye(size)], [-J, -delta1]])
+    values, vectors = np.linalg.eig(companion)
+    order = np.argsort(np.abs(_centroids(vectors, n_dof, H)))
+    return values[order[: 2 * n_dof]]
+
+
+def multipliers_from_exponents(exponents: np.ndarray, base_frequency: float) -> np.ndarray:
+    """mu = exp(lambda T) with T = 2 pi / w the period of the solution."""
+    return np.exp(exponents * 2 * np.pi / base_frequency)
+
+
+def monodromy_multipliers(monodromy: np.ndarray) -> np.ndarray:
+    return np.linalg.eigvals(monodromy)
+
+
+def sort_multipliers(multipliers: np.ndarray) -> np.ndarray:
+    """By modulus, largest first (ties by angle), for side-by-side comparison."""
+    multipliers = np.asarray(multipliers)
+    return multipliers[np.lexsort((np.angle(multipliers), -np.abs(multipliers)))]
