@@ -31,6 +31,7 @@ extern "C" {
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_f10 CASADI_PREFIX(f10)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -38,6 +39,7 @@ extern "C" {
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_f8 CASADI_PREFIX(f8)
+#define casadi_f9 CASADI_PREFIX(f9)
 #define casadi_fmax CASADI_PREFIX(fmax)
 #define casadi_fmin CASADI_PREFIX(fmin)
 #define casadi_s0 CASADI_PREFIX(s0)
@@ -47,6 +49,7 @@ extern "C" {
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_s6 CASADI_PREFIX(s6)
+#define casadi_s7 CASADI_PREFIX(s7)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -119,8 +122,11 @@ static const casadi_int casadi_s4[108] =
   5, 6, 7, 8, 9, 5, 6, 7,
   8, 9, 5, 6, 7, 8, 9, 5,
   6, 7, 8, 9};
-static const casadi_int casadi_s5[3] = {24, 1, 1};
-static const casadi_int casadi_s6[3] = {2, 1, 1};
+static const casadi_int casadi_s5[9] = 
+  {10, 1, 0, 5, 5, 6, 7, 8,
+  9};
+static const casadi_int casadi_s6[3] = {24, 1, 1};
+static const casadi_int casadi_s7[3] = {2, 1, 1};
 
 /* double_mesh_helical_II_rhs:(t,x[10],p[19])->(rhs[10]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -4545,8 +4551,250 @@ CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_p_work_bytes(casadi_int *sz_
   return 0;
 }
 
-/* double_mesh_helical_II_outputs:(t,x[10],p[19])->(outputs[24]) */
+/* double_mesh_helical_II_jac_t:(t,x[10],p[19])->(jac_t[10x1,5nz]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22;
+  a00=0.;
+  a01=arg[2]? arg[2][13] : 0;
+  a00=(a00<a01);
+  a02=(a00?a01:0);
+  a03=(!a00);
+  a04=9.9999999999999995e-07;
+  a04=(a03?a04:0);
+  a02=(a02+a04);
+  a04=arg[1]? arg[1][0] : 0;
+  a04=(a02*a04);
+  a05=(-a01);
+  a06=casadi_fmin(a01,a04);
+  a06=casadi_fmax(a05,a06);
+  a04=(a04-a06);
+  a06=-2.;
+  a07=arg[2]? arg[2][6] : 0;
+  a08=(a06/a07);
+  a09=arg[2]? arg[2][8] : 0;
+  a08=(a08/a09);
+  a10=arg[2]? arg[2][9] : 0;
+  a08=(a08/a10);
+  a11=arg[2]? arg[2][2] : 0;
+  a11=casadi_sq(a11);
+  a08=(a08/a11);
+  a12=arg[2]? arg[2][4] : 0;
+  a13=(a12*a07);
+  a14=(a13*a09);
+  a15=1.7453292519943295e-02;
+  a16=arg[2]? arg[2][1] : 0;
+  a15=(a15*a16);
+  a16=sin(a15);
+  a17=casadi_sq(a16);
+  a14=(a14*a17);
+  a13=(a13*a10);
+  a13=(a13*a17);
+  a14=(a14+a13);
+  a13=(a12*a09);
+  a13=(a13*a10);
+  a18=arg[2]? arg[2][3] : 0;
+  a18=casadi_sq(a18);
+  a13=(a13*a18);
+  a15=cos(a15);
+  a19=casadi_sq(a15);
+  a13=(a13*a19);
+  a14=(a14+a13);
+  a07=(a07*a09);
+  a07=(a07*a10);
+  a07=(a07*a11);
+  a07=(a07*a19);
+  a14=(a14+a07);
+  a08=(a08*a14);
+  a14=(1./a01);
+  a00=(a00?a14:0);
+  a14=1000000.;
+  a03=(a03?a14:0);
+  a00=(a00+a03);
+  a08=(a08*a00);
+  a03=arg[2]? arg[2][15] : 0;
+  a14=arg[2]? arg[2][17] : 0;
+  a07=arg[2]? arg[2][0] : 0;
+  a13=arg[0]? arg[0][0] : 0;
+  a13=(a07*a13);
+  a14=(a14+a13);
+  a14=cos(a14);
+  a14=(a14*a07);
+  a14=(a03*a14);
+  a08=(a08*a14);
+  a08=(a04*a08);
+  a20=arg[1]? arg[1][1] : 0;
+  a02=(a02*a20);
+  a01=casadi_fmin(a01,a02);
+  a05=casadi_fmax(a05,a01);
+  a02=(a02-a05);
+  a05=(2.*a12);
+  a01=(a05/a09);
+  a20=(a01/a10);
+  a20=(a20/a11);
+  a20=(a20*a17);
+  a21=(a09+a10);
+  a20=(a20*a21);
+  a20=(a20*a00);
+  a21=arg[2]? arg[2][18] : 0;
+  a21=(a21+a13);
+  a21=cos(a21);
+  a21=(a21*a07);
+  a03=(a03*a21);
+  a21=(a20*a03);
+  a21=(a02*a21);
+  a08=(a08+a21);
+  if (res[0]!=0) res[0][0]=a08;
+  a20=(a20*a14);
+  a20=(a04*a20);
+  a12=(a06*a12);
+  a08=arg[2]? arg[2][5] : 0;
+  a21=(a12/a08);
+  a07=arg[2]? arg[2][7] : 0;
+  a21=(a21/a07);
+  a21=(a21/a09);
+  a21=(a21/a10);
+  a21=(a21/a11);
+  a13=(a08*a07);
+  a22=(a13*a09);
+  a22=(a22*a17);
+  a13=(a13*a10);
+  a13=(a13*a17);
+  a22=(a22+a13);
+  a13=(a08*a09);
+  a13=(a13*a10);
+  a13=(a13*a18);
+  a13=(a13*a19);
+  a22=(a22+a13);
+  a07=(a07*a09);
+  a07=(a07*a10);
+  a07=(a07*a11);
+  a07=(a07*a19);
+  a22=(a22+a07);
+  a21=(a21*a22);
+  a21=(a21*a00);
+  a21=(a21*a03);
+  a21=(a02*a21);
+  a20=(a20+a21);
+  if (res[0]!=0) res[0][1]=a20;
+  a09=(a12/a09);
+  a09=(a09/a11);
+  a09=(a09*a00);
+  a09=(a09*a16);
+  a09=(a09*a14);
+  a09=(a04*a09);
+  a01=(a01/a11);
+  a01=(a01*a00);
+  a01=(a01*a16);
+  a01=(a01*a03);
+  a01=(a02*a01);
+  a09=(a09+a01);
+  if (res[0]!=0) res[0][2]=a09;
+  a12=(a12/a10);
+  a12=(a12/a11);
+  a12=(a12*a00);
+  a12=(a12*a16);
+  a12=(a12*a03);
+  a12=(a02*a12);
+  a10=(a05/a10);
+  a10=(a10/a11);
+  a10=(a10*a00);
+  a10=(a10*a16);
+  a10=(a10*a14);
+  a10=(a04*a10);
+  a12=(a12+a10);
+  if (res[0]!=0) res[0][3]=a12;
+  a06=(a06*a00);
+  a06=(a06*a15);
+  a06=(a06*a14);
+  a04=(a04*a06);
+  a05=(a05/a08);
+  a05=(a05*a00);
+  a05=(a05*a15);
+  a05=(a05*a03);
+  a02=(a02*a05);
+  a04=(a04+a02);
+  if (res[0]!=0) res[0][4]=a04;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_t(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f3(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_t_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void double_mesh_helical_II_jac_t_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void double_mesh_helical_II_jac_t_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void double_mesh_helical_II_jac_t_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int double_mesh_helical_II_jac_t_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int double_mesh_helical_II_jac_t_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real double_mesh_helical_II_jac_t_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* double_mesh_helical_II_jac_t_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "t";
+    case 1: return "x";
+    case 2: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* double_mesh_helical_II_jac_t_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "jac_t";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* double_mesh_helical_II_jac_t_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* double_mesh_helical_II_jac_t_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_t_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_t_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* double_mesh_helical_II_outputs:(t,x[10],p[19])->(outputs[24]) */
+static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -4824,7 +5072,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int double_mesh_helical_II_outputs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f3(arg, res, iw, w, mem);
+  return casadi_f4(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int double_mesh_helical_II_outputs_checkout(void) {
@@ -4877,7 +5125,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* double_mesh_helical_II_outputs_sparsity_i
 
 CASADI_SYMBOL_EXPORT const casadi_int* double_mesh_helical_II_outputs_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -4899,7 +5147,7 @@ CASADI_SYMBOL_EXPORT int double_mesh_helical_II_outputs_work_bytes(casadi_int *s
 }
 
 /* double_mesh_helical_II_rhs_si:(t,x[10],p[19])->(rhs[10]) */
-static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -5311,7 +5559,7 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int double_mesh_helical_II_rhs_si(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f4(arg, res, iw, w, mem);
+  return casadi_f5(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int double_mesh_helical_II_rhs_si_checkout(void) {
@@ -5386,7 +5634,7 @@ CASADI_SYMBOL_EXPORT int double_mesh_helical_II_rhs_si_work_bytes(casadi_int *sz
 }
 
 /* double_mesh_helical_II_jac_x_si:(t,x[10],p[19])->(jac_x[10x10,43nz]) */
-static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -5779,7 +6027,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_x_si(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f5(arg, res, iw, w, mem);
+  return casadi_f6(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_x_si_checkout(void) {
@@ -5854,7 +6102,7 @@ CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_x_si_work_bytes(casadi_int *
 }
 
 /* double_mesh_helical_II_jac_p_si:(t,x[10],p[19])->(jac_p[10x19,86nz]) */
-static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -7601,7 +7849,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_p_si(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f6(arg, res, iw, w, mem);
+  return casadi_f7(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_p_si_checkout(void) {
@@ -7675,8 +7923,217 @@ CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_p_si_work_bytes(casadi_int *
   return 0;
 }
 
+/* double_mesh_helical_II_jac_t_si:(t,x[10],p[19])->(jac_t[10x1,5nz]) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
+  a00=arg[2]? arg[2][8] : 0;
+  a01=(1./a00);
+  a02=arg[2]? arg[2][9] : 0;
+  a01=(a01/a02);
+  a03=1.7453292519943295e-02;
+  a04=arg[2]? arg[2][1] : 0;
+  a03=(a03*a04);
+  a04=sin(a03);
+  a05=casadi_sq(a04);
+  a01=(a01*a05);
+  a06=(a00+a02);
+  a01=(a01*a06);
+  a06=arg[1]? arg[1][1] : 0;
+  a07=arg[2]? arg[2][13] : 0;
+  a08=(-a07);
+  a09=casadi_fmin(a07,a06);
+  a09=casadi_fmax(a08,a09);
+  a06=(a06-a09);
+  a09=(a01*a06);
+  a10=arg[2]? arg[2][10] : 0;
+  a11=arg[2]? arg[2][15] : 0;
+  a12=arg[2]? arg[2][18] : 0;
+  a13=arg[2]? arg[2][0] : 0;
+  a14=arg[0]? arg[0][0] : 0;
+  a14=(a13*a14);
+  a12=(a12+a14);
+  a12=cos(a12);
+  a12=(a12*a13);
+  a12=(a11*a12);
+  a12=(a10*a12);
+  a09=(a09*a12);
+  a15=arg[2]? arg[2][4] : 0;
+  a16=(1./a15);
+  a17=arg[2]? arg[2][6] : 0;
+  a16=(a16/a17);
+  a16=(a16/a00);
+  a16=(a16/a02);
+  a18=(a15*a17);
+  a19=(a18*a00);
+  a19=(a19*a05);
+  a18=(a18*a02);
+  a18=(a18*a05);
+  a19=(a19+a18);
+  a18=(a15*a00);
+  a18=(a18*a02);
+  a20=arg[2]? arg[2][3] : 0;
+  a20=casadi_sq(a20);
+  a18=(a18*a20);
+  a03=cos(a03);
+  a21=casadi_sq(a03);
+  a18=(a18*a21);
+  a19=(a19+a18);
+  a17=(a17*a00);
+  a17=(a17*a02);
+  a18=arg[2]? arg[2][2] : 0;
+  a18=casadi_sq(a18);
+  a17=(a17*a18);
+  a17=(a17*a21);
+  a19=(a19+a17);
+  a16=(a16*a19);
+  a19=arg[1]? arg[1][0] : 0;
+  a07=casadi_fmin(a07,a19);
+  a08=casadi_fmax(a08,a07);
+  a19=(a19-a08);
+  a16=(a16*a19);
+  a08=arg[2]? arg[2][17] : 0;
+  a08=(a08+a14);
+  a08=cos(a08);
+  a08=(a08*a13);
+  a11=(a11*a08);
+  a10=(a10*a11);
+  a16=(a16*a10);
+  a09=(a09-a16);
+  if (res[0]!=0) res[0][0]=a09;
+  a01=(a01*a19);
+  a01=(a01*a10);
+  a09=arg[2]? arg[2][5] : 0;
+  a16=(1./a09);
+  a11=arg[2]? arg[2][7] : 0;
+  a16=(a16/a11);
+  a16=(a16/a00);
+  a16=(a16/a02);
+  a08=(a09*a11);
+  a13=(a08*a00);
+  a13=(a13*a05);
+  a08=(a08*a02);
+  a08=(a08*a05);
+  a13=(a13+a08);
+  a08=(a09*a00);
+  a08=(a08*a02);
+  a08=(a08*a20);
+  a08=(a08*a21);
+  a13=(a13+a08);
+  a11=(a11*a00);
+  a11=(a11*a02);
+  a11=(a11*a18);
+  a11=(a11*a21);
+  a13=(a13+a11);
+  a16=(a16*a13);
+  a16=(a16*a06);
+  a16=(a16*a12);
+  a01=(a01-a16);
+  if (res[0]!=0) res[0][1]=a01;
+  a00=(a04/a00);
+  a01=(a00*a06);
+  a01=(a01*a12);
+  a00=(a00*a19);
+  a00=(a00*a10);
+  a01=(a01-a00);
+  if (res[0]!=0) res[0][2]=a01;
+  a04=(a04/a02);
+  a02=(a04*a19);
+  a02=(a02*a10);
+  a04=(a04*a06);
+  a04=(a04*a12);
+  a02=(a02-a04);
+  if (res[0]!=0) res[0][3]=a02;
+  a09=(a18/a09);
+  a09=(a09*a03);
+  a09=(a09*a06);
+  a09=(a09*a12);
+  a18=(a18/a15);
+  a18=(a18*a03);
+  a18=(a18*a19);
+  a18=(a18*a10);
+  a09=(a09-a18);
+  if (res[0]!=0) res[0][4]=a09;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_t_si(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f8(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_t_si_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void double_mesh_helical_II_jac_t_si_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void double_mesh_helical_II_jac_t_si_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void double_mesh_helical_II_jac_t_si_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int double_mesh_helical_II_jac_t_si_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int double_mesh_helical_II_jac_t_si_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real double_mesh_helical_II_jac_t_si_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* double_mesh_helical_II_jac_t_si_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "t";
+    case 1: return "x";
+    case 2: return "p";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* double_mesh_helical_II_jac_t_si_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "jac_t";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* double_mesh_helical_II_jac_t_si_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s1;
+    case 2: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* double_mesh_helical_II_jac_t_si_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_t_si_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int double_mesh_helical_II_jac_t_si_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
 /* double_mesh_helical_II_outputs_si:(t,x[10],p[19])->(outputs[24]) */
-static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -7867,7 +8324,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int double_mesh_helical_II_outputs_si(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f7(arg, res, iw, w, mem);
+  return casadi_f9(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int double_mesh_helical_II_outputs_si_checkout(void) {
@@ -7920,7 +8377,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* double_mesh_helical_II_outputs_si_sparsit
 
 CASADI_SYMBOL_EXPORT const casadi_int* double_mesh_helical_II_outputs_si_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s5;
+    case 0: return casadi_s6;
     default: return 0;
   }
 }
@@ -7942,7 +8399,7 @@ CASADI_SYMBOL_EXPORT int double_mesh_helical_II_outputs_si_work_bytes(casadi_int
 }
 
 /* double_mesh_helical_II_scales:(p[19])->(scales[2]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2;
   a0=7.0710678118654757e-01;
   a1=arg[0]? arg[0][2] : 0;
@@ -7967,7 +8424,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int double_mesh_helical_II_scales(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f8(arg, res, iw, w, mem);
+  return casadi_f10(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int double_mesh_helical_II_scales_checkout(void) {
@@ -8016,7 +8473,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* double_mesh_helical_II_scales_sparsity_in
 
 CASADI_SYMBOL_EXPORT const casadi_int* double_mesh_helical_II_scales_sparsity_out(casadi_int i) {
   switch (i) {
-    case 0: return casadi_s6;
+    case 0: return casadi_s7;
     default: return 0;
   }
 }

@@ -71,6 +71,24 @@ int double_mesh_helical_II_jac_p_work_bytes(casadi_int *sz_arg, casadi_int* sz_r
 #define double_mesh_helical_II_jac_p_SZ_RES 1
 #define double_mesh_helical_II_jac_p_SZ_IW 0
 #define double_mesh_helical_II_jac_p_SZ_W 0
+int double_mesh_helical_II_jac_t(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int double_mesh_helical_II_jac_t_checkout(void);
+void double_mesh_helical_II_jac_t_release(int mem);
+void double_mesh_helical_II_jac_t_incref(void);
+void double_mesh_helical_II_jac_t_decref(void);
+casadi_int double_mesh_helical_II_jac_t_n_in(void);
+casadi_int double_mesh_helical_II_jac_t_n_out(void);
+casadi_real double_mesh_helical_II_jac_t_default_in(casadi_int i);
+const char* double_mesh_helical_II_jac_t_name_in(casadi_int i);
+const char* double_mesh_helical_II_jac_t_name_out(casadi_int i);
+const casadi_int* double_mesh_helical_II_jac_t_sparsity_in(casadi_int i);
+const casadi_int* double_mesh_helical_II_jac_t_sparsity_out(casadi_int i);
+int double_mesh_helical_II_jac_t_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int double_mesh_helical_II_jac_t_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define double_mesh_helical_II_jac_t_SZ_ARG 3
+#define double_mesh_helical_II_jac_t_SZ_RES 1
+#define double_mesh_helical_II_jac_t_SZ_IW 0
+#define double_mesh_helical_II_jac_t_SZ_W 0
 int double_mesh_helical_II_outputs(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int double_mesh_helical_II_outputs_checkout(void);
 void double_mesh_helical_II_outputs_release(int mem);
@@ -143,6 +161,24 @@ int double_mesh_helical_II_jac_p_si_work_bytes(casadi_int *sz_arg, casadi_int* s
 #define double_mesh_helical_II_jac_p_si_SZ_RES 1
 #define double_mesh_helical_II_jac_p_si_SZ_IW 0
 #define double_mesh_helical_II_jac_p_si_SZ_W 0
+int double_mesh_helical_II_jac_t_si(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int double_mesh_helical_II_jac_t_si_checkout(void);
+void double_mesh_helical_II_jac_t_si_release(int mem);
+void double_mesh_helical_II_jac_t_si_incref(void);
+void double_mesh_helical_II_jac_t_si_decref(void);
+casadi_int double_mesh_helical_II_jac_t_si_n_in(void);
+casadi_int double_mesh_helical_II_jac_t_si_n_out(void);
+casadi_real double_mesh_helical_II_jac_t_si_default_in(casadi_int i);
+const char* double_mesh_helical_II_jac_t_si_name_in(casadi_int i);
+const char* double_mesh_helical_II_jac_t_si_name_out(casadi_int i);
+const casadi_int* double_mesh_helical_II_jac_t_si_sparsity_in(casadi_int i);
+const casadi_int* double_mesh_helical_II_jac_t_si_sparsity_out(casadi_int i);
+int double_mesh_helical_II_jac_t_si_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int double_mesh_helical_II_jac_t_si_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define double_mesh_helical_II_jac_t_si_SZ_ARG 3
+#define double_mesh_helical_II_jac_t_si_SZ_RES 1
+#define double_mesh_helical_II_jac_t_si_SZ_IW 0
+#define double_mesh_helical_II_jac_t_si_SZ_W 0
 int double_mesh_helical_II_outputs_si(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int double_mesh_helical_II_outputs_si_checkout(void);
 void double_mesh_helical_II_outputs_si_release(int mem);
