@@ -24,6 +24,7 @@ class HBProblem:
 
     def __init__(self, hb: HarmonicBalance, p: np.ndarray, parameter_index: int | None = None):
         self.hb, self.p, self.index = hb, np.array(p, dtype=float), parameter_index
+        self._last = (None, None)  # the corrector, tangent and monitor ask for the same point in turn
 
     def _args(self, lam: float):
         p = self.p.copy()
@@ -37,15 +38,20 @@ class HBProblem:
         return self.hb.residual(x, omega, p)
 
     def jacobian(self, x, lam):
+        key = (np.asarray(x, dtype=float).tobytes(), float(lam))
+        if self._last[0] == key:
+            return self._last[1]
         omega, p = self._args(lam)
-        R, JX, Jw, Jp = self.hb.jacobians(x, omega, p)
-        return R, JX, (Jw if self.index is None else Jp[:, self.index])
+        R, JX, Jw = self.hb.jacobians(x, omega, p)
+        result = (R, JX, Jw if self.index is None else self.hb.parameter_jacobian(x, omega, p)[:, self.index])
+        self._last = (key, result)
+        return result
 
     def multipliers(self, x, lam) -> np.ndarray:
         omega, p = self._args(lam)
-        _, JX, _, _ = self.hb.jacobians(x, omega, p)
+        _, JX, _ = self.jacobian(x, lam)
         delta1 = self.hb.hill_damping(x, omega, p)
-        exponents = hill_exponents(JX, delta1, self.hb.n_dof, self.hb.harmonics)
+        exponents = hill_exponents(JX, delta1, self.hb.n_dof, self.hb.harmonics, omega / self.hb.nu)
         return multipliers_from_exponents(exponents, omega / self.hb.nu)
 
 
@@ -148,7 +154,7 @@ def harmonic_balance(model: Model, harmonics: int, samples: int | None = None, n
 
 
 def frequency_response(model: Model, omega_min: float, omega_max: float, harmonics: int = 10,
-                       samples: int | None = None, nu: int = 1, ds: float = 0.02, ds_max: float = 0.05,
+                       samples: int | None = None, nu: int = 1, ds: float = 0.01, ds_max: float = 0.01,
                        max_steps: int = 5000, direction: str = "up", stability: bool = True,
                        progress: Callable[[int, float], None] | None = None,
                        start: np.ndarray | None = None, compiled: bool = True) -> FrequencyResponse:
@@ -160,7 +166,7 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
     lam0 = omega_min if direction == "up" else omega_max
     x0 = start if start is not None else starting_guess(model, hb, lam0, p)
     problem = HBProblem(hb, p)
-    settings = Settings(lam_min=omega_min, lam_max=omega_max, ds=ds, ds_max=ds_max, max_steps=max_steps)
+    settings = Settings(lam_min=omega_min, lam_max=omega_max, ds=min(ds, ds_max), ds_max=ds_max, max_steps=max_steps)
     branch = continue_branch(problem, x0, lam0, settings, 1 if direction == "up" else -1,
                              problem.multipliers if stability else None, progress)
     return _package(model, hb, branch, p, None)
@@ -186,7 +192,7 @@ def parameter_response(model: Model, name: str, value_min: float, value_max: flo
     start_model = load_model_like(model, {name: value_min})
     x0 = starting_guess(start_model, harmonic_balance(start_model, harmonics, samples, nu, compiled), omega, p)
     problem = HBProblem(hb, p, index)
-    settings = Settings(lam_min=value_min, lam_max=value_max, ds=ds, ds_max=ds_max, max_steps=max_steps,
+    settings = Settings(lam_min=value_min, lam_max=value_max, ds=min(ds, ds_max), ds_max=ds_max, max_steps=max_steps,
                         lam_scale=scale)
     branch = continue_branch(problem, x0, value_min, settings, 1, problem.multipliers if stability else None,
                              progress)

@@ -76,11 +76,14 @@ class HarmonicBalance:
     def residual(self, X, omega: float, p) -> np.ndarray:
         return np.array(self.functions[self.name("residual")](X, omega, p), dtype=float).ravel()
 
-    def jacobians(self, X, omega: float, p) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """R, dR/dX, dR/dOmega, dR/dp."""
-        R, JX, Jw, Jp = self.functions[self.name("jacobian")](X, omega, p)
-        return (np.array(R, dtype=float).ravel(), np.array(JX, dtype=float), np.array(Jw, dtype=float).ravel(),
-                np.array(Jp, dtype=float))
+    def jacobians(self, X, omega: float, p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """R, dR/dX, dR/dOmega."""
+        R, JX, Jw = self.functions[self.name("jacobian")](X, omega, p)
+        return np.array(R, dtype=float).ravel(), np.array(JX, dtype=float), np.array(Jw, dtype=float).ravel()
+
+    def parameter_jacobian(self, X, omega: float, p) -> np.ndarray:
+        """dR/dp (column 0, the excitation frequency, is zero: use dR/dOmega)."""
+        return np.array(self.functions[self.name("jacobian_p")](X, omega, p), dtype=float)
 
     def hill_damping(self, X, omega: float, p) -> np.ndarray:
         """Delta_1 of the Hill problem (J + lambda Delta_1 + lambda^2 I) q = 0."""
@@ -140,7 +143,8 @@ def build_harmonic_balance(model: CasadiModel, harmonics: int, samples: int | No
 
     X = ca.MX.sym("X", n * m)
     omega = ca.MX.sym("Omega")
-    p = ca.MX.sym("p", n_p)
+    p_in = ca.MX.sym("p", n_p)
+    p = ca.vertcat(omega, p_in[1:])  # the excitation frequency is Omega, whatever p[0] holds
     w = omega / nu
     Qm, Pm, Dm = ca.DM(Q), ca.DM(P), ca.DM(D)
     C = ca.reshape(X, m, n)
@@ -150,7 +154,7 @@ def build_harmonic_balance(model: CasadiModel, harmonics: int, samples: int | No
     states = ca.vertcat(ca.mtimes(Qm, C).T, ca.mtimes(Qm, Cd).T)   # 2n x N
     forces = rhs.map(N)(times, states, p)[n:, :]                    # n x N
     R = ca.vec(w**2 * ca.mtimes(Dm @ Dm, C) - ca.mtimes(Pm, forces.T))
-    residual = ca.Function(f"{c_name}_residual", [X, omega, p], [R], ["X", "Omega", "p"], ["R"])
+    residual = ca.Function(f"{c_name}_residual", [X, omega, p_in], [R], ["X", "Omega", "p"], ["R"])
 
     J = jac_x.map(N)(times, states, p)        # 2n x (2n N): block s is d rhs / dx at sample s
     rows = []
@@ -185,16 +189,16 @@ def build_harmonic_balance(model: CasadiModel, harmonics: int, samples: int | No
         for j in range(n):
             total = total + J[n + i, n + j::2 * n] * velocity_rate[:, j].T
         vel_terms.append(total)
-    force_rate = force_rate + ca.vertcat(*vel_terms)
-    dR_dw = ca.vec(2 * w / nu * ca.mtimes(Dm @ Dm, C) - ca.mtimes(Pm, force_rate.T))
     Jp = jac_p.map(N)(times, states, p)        # 2n x (n_p N)
-    dR_dp = ca.horzcat(*[ca.vec(-ca.mtimes(Pm, Jp[n:, k::n_p].T)) for k in range(n_p)])
+    force_rate = force_rate + ca.vertcat(*vel_terms) + Jp[n:, 0::n_p]   # Omega is also p[0] of the model
+    dR_dw = ca.vec(2 * w / nu * ca.mtimes(Dm @ Dm, C) - ca.mtimes(Pm, force_rate.T))
+    dR_dp = ca.horzcat(ca.MX(n * m, 1), *[ca.vec(-ca.mtimes(Pm, Jp[n:, k::n_p].T)) for k in range(1, n_p)])
     jacobian = ca.Function(
-        f"{c_name}_jacobian", [X, omega, p], [R, dR_dX, dR_dw, dR_dp],
-        ["X", "Omega", "p"], ["R", "dR_dX", "dR_dOmega", "dR_dp"],
+        f"{c_name}_jacobian", [X, omega, p_in], [R, dR_dX, dR_dw], ["X", "Omega", "p"], ["R", "dR_dX", "dR_dOmega"],
     )
-    hill = ca.Function(f"{c_name}_hill", [X, omega, p], [delta1], ["X", "Omega", "p"], ["Delta1"])
-    functions = {f.name(): f for f in (residual, jacobian, hill)}
+    jacobian_p = ca.Function(f"{c_name}_jacobian_p", [X, omega, p_in], [dR_dp], ["X", "Omega", "p"], ["dR_dp"])
+    hill = ca.Function(f"{c_name}_hill", [X, omega, p_in], [delta1], ["X", "Omega", "p"], ["Delta1"])
+    functions = {f.name(): f for f in (residual, jacobian, jacobian_p, hill)}
     return HarmonicBalance(model, H, N, int(nu), c_name, functions)
 
 
@@ -207,7 +211,7 @@ def default_samples(harmonics: int) -> int:
 def compile_harmonic_balance(hb: HarmonicBalance) -> HarmonicBalance:
     if find_compiler() is None:
         return hb
-    names = [hb.name(r) for r in ("residual", "jacobian", "hill")]
+    names = [hb.name(r) for r in ("residual", "jacobian", "jacobian_p", "hill")]
     files = generate_c(hb.c_name, [hb.functions[n] for n in names])
     library = compile_source(hb.c_name, files[f"{hb.c_name}.c"])
     return HarmonicBalance(hb.model, hb.harmonics, hb.samples, hb.nu, hb.c_name,

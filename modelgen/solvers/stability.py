@@ -26,13 +26,35 @@ def _centroids(vectors: np.ndarray, n_dof: int, H: int) -> np.ndarray:
     return (index * weights).sum(axis=0) / np.maximum(weights.sum(axis=0), 1e-300)
 
 
-def hill_exponents(J: np.ndarray, delta1: np.ndarray, n_dof: int, H: int) -> np.ndarray:
-    """The 2 n_dof Floquet exponents of (J + lambda Delta_1 + lambda^2) q = 0, chosen by eigenvector centring."""
+def hill_exponents(J: np.ndarray, delta1: np.ndarray, n_dof: int, H: int, frequency: float) -> np.ndarray:
+    """The 2 n_dof Floquet exponents of (J + lambda Delta_1 + lambda^2) q = 0.
+
+    Candidates are taken in order of eigenvector centring; a candidate that is
+    a harmonic copy (same real part, imaginary part shifted by a multiple of
+    the base frequency) of one already taken is skipped, so every exponent is
+    represented once even where two copies are equally central (multipliers
+    on the negative real axis, as at a period doubling).
+    """
     size = J.shape[0]
     companion = np.block([[np.zeros((size, size)), np.eye(size)], [-J, -delta1]])
     values, vectors = np.linalg.eig(companion)
     order = np.argsort(np.abs(_centroids(vectors, n_dof, H)))
-    return values[order[: 2 * n_dof]]
+    chosen: list[complex] = []
+    for index in order:
+        candidate = values[index]
+        if not any(_is_copy(candidate, other, frequency) for other in chosen):
+            chosen.append(candidate)
+        if len(chosen) == 2 * n_dof:
+            break
+    return np.array(chosen)
+
+
+def _is_copy(a: complex, b: complex, frequency: float) -> bool:
+    if abs(a.real - b.real) > 1e-6 * (1 + abs(a)):
+        return False
+    shift = (a.imag - b.imag) / frequency
+    k = round(shift)
+    return k != 0 and abs(shift - k) < 1e-3
 
 
 def multipliers_from_exponents(exponents: np.ndarray, base_frequency: float) -> np.ndarray:

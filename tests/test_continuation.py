@@ -1,0 +1,93 @@
+"""Continuation driver: turning points, bifurcation location against independent computations, loud failure."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from modelgen import load_model
+from modelgen.errors import SolveError
+from modelgen.harmonic import frequency_response
+from modelgen.solvers.continuation import Settings, continue_branch
+
+ZETA, KAPPA, FM = 0.02, 0.3, 2.0
+
+
+def mathieu_multipliers(omega: float) -> np.ndarray:
+    """Floquet multipliers of z'' + 2 zeta z' + (1 + kappa sin(W t)) z = 0 by SciPy (DOP853, rtol 1e-12)."""
+    def rhs(t, y):
+        z = y.reshape(2, 2)
+        A = np.array([[0.0, 1.0], [-(1 + KAPPA * np.sin(omega * t)), -2 * ZETA]])
+        return (A @ z).ravel()
+
+    sol = solve_ivp(rhs, (0, 2 * np.pi / omega), np.eye(2).ravel(), method="DOP853", rtol=1e-12, atol=1e-14)
+    return np.linalg.eigvals(sol.y[:, -1].reshape(2, 2))
+
+
+def test_period_doubling_at_the_mathieu_tongue_boundaries():
+    """Clearance oscillator pressed into contact (Fm = 2 > gap): its stability is that of the Mathieu equation.
+
+    Near W = 2 the principal parametric resonance destabilises the forced periodic solution through a
+    multiplier -1 at both tongue edges; SciPy's monodromy plus Brent's method gives them independently.
+    """
+    model = load_model("clearance-oscillator", {"zeta": ZETA, "kappa": KAPPA, "Fm": FM, "Fa": 0.0})
+    response = frequency_response(model, 1.6, 2.4, harmonics=6, samples=64, ds=0.01, ds_max=0.01)
+    doublings = [e for e in response.events if e.kind == "period-doubling"]
+    assert len(doublings) == 2
+
+    def edge(omega):
+        mu = mathieu_multipliers(omega)
+        return np.max(np.abs(mu)) - 1
+
+    exact = sorted([brentq(edge, 1.7, 2.0, xtol=1e-12), brentq(edge, 2.0, 2.3, xtol=1e-12)])
+    located = sorted(e.omega for e in doublings)
+    assert np.allclose(located, exact, rtol=1e-6), (located, exact)
+    inside = [pt for pt in response.points if exact[0] + 1e-3 < pt.omega < exact[1] - 1e-3]
+    outside = [pt for pt in response.points if pt.omega < exact[0] - 1e-3 or pt.omega > exact[1] + 1e-3]
+    assert inside and not any(pt.stable for pt in inside)
+    assert outside and all(pt.stable for pt in outside)
+
+
+class Circle:
+    """x^2 + lam^2 = 1: a branch with two turning points at lam = +-1 (x = 0)."""
+
+    def residual(self, x, lam):
+        return np.array([x[0] ** 2 + lam**2 - 1])
+
+    def jacobian(self, x, lam):
+        return self.residual(x, lam), np.array([[2 * x[0]]]), np.array([2 * lam])
+
+
+def test_turning_points_are_passed_and_located():
+    branch = continue_branch(Circle(), np.array([-1.0]), 0.0, Settings(-2, 2, ds=0.05, ds_max=0.1, max_steps=200))
+    folds = [e for e in branch.events if e.kind == "fold"]
+    assert len(folds) >= 2
+    for fold in folds[:2]:
+        assert abs(fold.point.lam) == pytest.approx(1.0, abs=1e-9)
+        assert abs(fold.point.x[0]) < 1e-4
+
+
+class Broken:
+    """A residual with no solution beyond lam = 0.5: continuation must stall there and keep what it had."""
+
+    def residual(self, x, lam):
+        return np.array([x[0] - lam if lam < 0.5 else x[0] ** 2 + 1])
+
+    def jacobian(self, x, lam):
+        if lam < 0.5:
+            return self.residual(x, lam), np.array([[1.0]]), np.array([-1.0])
+        return self.residual(x, lam), np.array([[2 * x[0]]]), np.array([0.0])
+
+
+def test_failure_is_loud_and_the_partial_branch_is_kept():
+    branch = continue_branch(Broken(), np.array([0.0]), 0.0, Settings(-1, 2, ds=0.05, ds_max=0.05))
+    assert branch.status == "stalled"
+    assert "lam = 0.4" in branch.message or "lam = 0.5" in branch.message
+    assert len(branch.points) >= 8 and max(pt.lam for pt in branch.points) < 0.5
+
+
+def test_empty_range_is_rejected():
+    with pytest.raises(SolveError):
+        Settings(1.0, 1.0)

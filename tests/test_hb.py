@@ -1,0 +1,139 @@
+"""Harmonic balance: closed forms (Duffing single-harmonic), Liouville, Hill vs monodromy, time integration."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import fsolve
+
+from modelgen import load_model
+from modelgen.errors import SolveError
+from modelgen.harmonic import HBProblem, frequency_response, harmonic_balance
+from modelgen.solvers.hb import build_harmonic_balance, check_discretisation, fourier_matrices, from_time_series
+from modelgen.solvers.integrate import advance
+from modelgen.solvers.stability import sort_multipliers
+
+ZETA, GAMMA, F = 0.05, 0.1, 0.3
+
+
+@pytest.fixture(scope="module")
+def duffing_model():
+    return load_model("duffing", {"zeta": ZETA, "gamma": GAMMA, "F": F})
+
+
+@pytest.fixture(scope="module")
+def duffing_h1(duffing_model):
+    return frequency_response(duffing_model, 0.5, 2.5, harmonics=1, samples=16, ds=0.02, ds_max=0.02)
+
+
+def single_harmonic(omega, A):
+    """Closed-form one-term HB of x'' + 2 zeta x' + x + gamma x^3 = F cos(W t): G(W, A) = 0."""
+    return A**2 * ((1 - omega**2 + 0.75 * GAMMA * A**2) ** 2 + (2 * ZETA * omega) ** 2) - F**2
+
+
+def test_duffing_h1_points_satisfy_the_closed_form(duffing_h1):
+    assert duffing_h1.status == "completed"
+    for pt in duffing_h1.points:
+        A = pt.coordinates["x"]["amplitude"]
+        # the 128-sample maximum of a pure cosine is exact at the sample on its crest only up to
+        # (1 - cos(pi/128)); use the Fourier coefficients instead
+        a, b = pt.x[1], pt.x[2]
+        assert np.hypot(a, b) == pytest.approx(A, rel=4e-4)
+        assert abs(single_harmonic(pt.omega, np.hypot(a, b))) < 1e-10
+
+
+def test_duffing_h1_folds_match_the_closed_form(duffing_h1):
+    folds = duffing_h1.folds
+    assert len(folds) == 2
+
+    def fold_system(z):
+        omega, A = z
+        eps = 1e-7
+        dG_dA = (single_harmonic(omega, A + eps) - single_harmonic(omega, A - eps)) / (2 * eps)
+        return [single_harmonic(omega, A), dG_dA]
+
+    for fold in folds:
+        guess = [fold.omega * 1.01, fold.coordinates["x"]["amplitude"] * 1.02]
+        omega, A = fsolve(fold_system, guess, xtol=1e-13)
+        assert abs(single_harmonic(omega, A)) < 1e-12
+        assert fold.omega == pytest.approx(omega, rel=1e-8)
+    # the middle branch between the folds is unstable, the outer ones stable
+    stable = [pt.stable for pt in duffing_h1.points]
+    assert stable[0] and stable[-1] and not all(stable)
+    for fold in folds:
+        assert fold.max_multiplier == pytest.approx(1.0, abs=1e-6)
+
+
+def test_hill_multipliers_obey_liouville_and_match_the_monodromy(duffing_model):
+    """det(monodromy) = exp(-2 zeta T) for this damping; Hill at H = 7 against AD of RK4 (2000 steps)."""
+    response = frequency_response(duffing_model, 0.8, 1.6, harmonics=7, samples=64, ds=0.03, ds_max=0.03)
+    hb = harmonic_balance(duffing_model, 7, 64)
+    problem = HBProblem(hb, duffing_model.casadi.parameter_vector(1.0))
+    maps = duffing_model.period_maps(2000)
+    checked = 0
+    for pt in response.points[:: max(1, len(response.points) // 6)]:
+        hill = problem.multipliers(pt.x, pt.omega)
+        T = 2 * np.pi / pt.omega
+        assert np.prod(hill).real == pytest.approx(np.exp(-2 * ZETA * T), rel=1e-7)
+        x0 = hb.states_at(pt.x, pt.omega, np.array([0.0]))[0]
+        xT, M = maps.monodromy(x0, duffing_model.casadi.parameter_vector(pt.omega))
+        assert np.max(np.abs(xT - x0)) < 1e-6  # the HB orbit is periodic in the time domain too
+        assert np.allclose(sort_multipliers(hill), sort_multipliers(np.linalg.eigvals(M)), atol=1e-6)
+        checked += 1
+    assert checked >= 5
+
+
+def test_large_h_agrees_with_time_integration_on_the_clearance_oscillator():
+    model = load_model("clearance-oscillator", {"zeta": 0.05, "Fm": 0.1, "Fa": 0.15, "kappa": 0.0})
+    response = frequency_response(model, 0.6, 1.4, harmonics=25, samples=512, ds=0.02, ds_max=0.02)
+    hb = harmonic_balance(model, 25, 512)
+    maps = model.period_maps(800)
+    compared = 0
+    for pt in response.points[::8]:
+        if not pt.stable:
+            continue
+        p = model.casadi.parameter_vector(pt.omega)
+        # start on the HB orbit, slightly off it, and let the flow settle: a stable HB solution attracts it
+        start = hb.states_at(pt.x, pt.omega, np.array([0.0]))[0] * 1.01
+        x = advance(maps, start, p, 300)
+        _, X, _ = maps.trajectory(x, p)
+        assert X[:, 0].max() == pytest.approx(pt.coordinates["x"]["max"], abs=2e-3)
+        compared += 1
+    assert compared >= 3
+
+
+def test_fourier_round_trip():
+    H, N = 4, 32
+    Q, P, D = fourier_matrices(H, N)
+    assert np.allclose(P @ Q, np.eye(2 * H + 1))
+    coefficients = np.random.default_rng(1).normal(size=(2 * H + 1, 2))
+    theta = 2 * np.pi * np.arange(N) / N
+    y = Q @ coefficients
+    # derivative matrix against the analytic derivative of the series
+    dy = np.zeros_like(y)
+    for k in range(1, H + 1):
+        dy += -k * np.sin(k * theta)[:, None] * coefficients[2 * k - 1] + k * np.cos(k * theta)[:, None] * coefficients[2 * k]
+    assert np.allclose(Q @ D @ coefficients, dy)
+    states = np.hstack([y, dy])
+    assert np.allclose(from_time_series(states, 2, H), coefficients.T.ravel())
+
+
+@pytest.mark.parametrize("H, N, nu", [(0, 16, 1), (3, 6, 1), (3, 16, 0), (2.5, 16, 1)])
+def test_bad_discretisation_is_rejected(H, N, nu):
+    with pytest.raises(SolveError):
+        check_discretisation(H, N, nu)
+
+
+def test_jacobians_match_finite_differences(seed_case_1):
+    hb = build_harmonic_balance(seed_case_1.casadi, 3, 32)
+    rng = np.random.default_rng(2)
+    X = rng.normal(size=hb.n_unknowns) * 0.01
+    X[0] = X[7] = 1.05   # mean mesh deflections in contact (|u| > w), away from the kinks
+    p = seed_case_1.casadi.parameter_vector(1.3)
+    R, JX, Jw = hb.jacobians(X, 1.3, p)
+    eps = 1e-7
+    fd = np.column_stack([(hb.residual(X + eps * e, 1.3, p) - hb.residual(X - eps * e, 1.3, p)) / (2 * eps)
+                          for e in np.eye(len(X))])
+    assert np.max(np.abs(JX - fd)) < 1e-6 * np.max(np.abs(JX))
+    fd_w = (hb.residual(X, 1.3 + eps, p) - hb.residual(X, 1.3 - eps, p)) / (2 * eps)
+    assert np.max(np.abs(Jw - fd_w)) < 1e-6 * np.max(np.abs(Jw))
