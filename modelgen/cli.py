@@ -96,15 +96,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--omega-min", type=float, help="lower end in rad per model time unit")
     p.add_argument("--omega-max", type=float, help="upper end in rad per model time unit")
     p.add_argument("--harmonics", type=int, default=10, help="number of harmonics H (default 10)")
-    p.add_argument("--samples", type=int, help="AFT time samples N (default max(64, 4H+1) as a power of two)")
+    p.add_argument("--samples", type=int, help="AFT time samples N (default: 256, or 4H+1 rounded up to a power of two)")
     p.add_argument("--nu", type=int, default=1, help="sub-harmonic order: base frequency Omega/nu")
     p.add_argument("--param", metavar="NAME", help="continue in this parameter instead (needs --pmin/--pmax and --fm)")
     p.add_argument("--pmin", type=float)
     p.add_argument("--pmax", type=float)
     p.add_argument("--fm", type=float, metavar="HZ", help="fixed mesh frequency for --param")
     p.add_argument("--down", action="store_true", help="start at the upper end and continue downward")
-    p.add_argument("--ds", type=float, default=0.01, help="initial arclength step")
-    p.add_argument("--ds-max", type=float, default=0.01, help="largest arclength step")
+    p.add_argument("--ds", type=float, help="initial arclength step (default: --ds-max)")
+    p.add_argument("--ds-max", type=float, help="largest arclength step (default: min(0.03, range/100))")
     p.add_argument("--max-steps", type=int, default=5000)
     p.add_argument("--plot", metavar="FILE.png")
     p.add_argument("--coordinates", help="comma-separated coordinates to plot (default: all)")
@@ -472,8 +472,8 @@ def cmd_hb(args) -> int:
         from .response import omega_from_hz
 
         response = parameter_response(model, args.param, args.pmin, args.pmax, omega_from_hz(model, args.fm),
-                                      args.harmonics, samples, args.nu, args.ds, args.ds_max, args.max_steps,
-                                      progress=progress)
+                                      args.harmonics, samples, args.nu, args.ds or 0.03, args.ds_max or 0.03,
+                                      args.max_steps, progress=progress)
     else:
         lo, hi = _omega_range(args, model)
         response = frequency_response(model, lo, hi, args.harmonics, samples, args.nu, args.ds, args.ds_max,

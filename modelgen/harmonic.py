@@ -154,7 +154,8 @@ def harmonic_balance(model: Model, harmonics: int, samples: int | None = None, n
 
 
 def frequency_response(model: Model, omega_min: float, omega_max: float, harmonics: int = 10,
-                       samples: int | None = None, nu: int = 1, ds: float = 0.01, ds_max: float = 0.01,
+                       samples: int | None = None, nu: int = 1, ds: float | None = None,
+                       ds_max: float | None = None,
                        max_steps: int = 5000, direction: str = "up", stability: bool = True,
                        progress: Callable[[int, float], None] | None = None,
                        start: np.ndarray | None = None, compiled: bool = True) -> FrequencyResponse:
@@ -166,15 +167,17 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
     lam0 = omega_min if direction == "up" else omega_max
     x0 = start if start is not None else starting_guess(model, hb, lam0, p)
     problem = HBProblem(hb, p)
-    settings = Settings(lam_min=omega_min, lam_max=omega_max, ds=min(ds, ds_max), ds_max=ds_max, max_steps=max_steps)
+    ds_max = ds_max if ds_max is not None else default_step(omega_min, omega_max)
+    ds = min(ds if ds is not None else ds_max, ds_max)
+    settings = Settings(lam_min=omega_min, lam_max=omega_max, ds=ds, ds_max=ds_max, max_steps=max_steps)
     branch = continue_branch(problem, x0, lam0, settings, 1 if direction == "up" else -1,
                              problem.multipliers if stability else None, progress)
     return _package(model, hb, branch, p, None)
 
 
 def parameter_response(model: Model, name: str, value_min: float, value_max: float, omega: float,
-                       harmonics: int = 10, samples: int | None = None, nu: int = 1, ds: float = 0.02,
-                       ds_max: float = 0.05, max_steps: int = 5000, stability: bool = True,
+                       harmonics: int = 10, samples: int | None = None, nu: int = 1, ds: float = 0.03,
+                       ds_max: float = 0.03, max_steps: int = 5000, stability: bool = True,
                        progress=None, compiled: bool = True) -> FrequencyResponse:
     """HB branch in one named parameter at a fixed scaled excitation frequency."""
     names = model.casadi.parameter_names
@@ -187,8 +190,6 @@ def parameter_response(model: Model, name: str, value_min: float, value_max: flo
     p = model.casadi.parameter_vector(omega, {name: value_min})
     scale = max(abs(value_min), abs(value_max))
     # Start from the steady state of the model at value_min.
-    from .pipeline import load_model
-
     start_model = load_model_like(model, {name: value_min})
     x0 = starting_guess(start_model, harmonic_balance(start_model, harmonics, samples, nu, compiled), omega, p)
     problem = HBProblem(hb, p, index)
@@ -197,6 +198,11 @@ def parameter_response(model: Model, name: str, value_min: float, value_max: flo
     branch = continue_branch(problem, x0, value_min, settings, 1, problem.multipliers if stability else None,
                              progress)
     return _package(model, hb, branch, p, index)
+
+
+def default_step(lam_min: float, lam_max: float) -> float:
+    """Largest arclength step: 0.03 (scaled units), or a hundredth of a narrower range for a smooth figure."""
+    return min(0.03, (lam_max - lam_min) / 100)
 
 
 def load_model_like(model: Model, overrides: dict) -> Model:

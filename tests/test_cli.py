@@ -458,3 +458,32 @@ def test_python_m_modelgen_exit_codes_and_stderr(tmp_path):
         lines = err.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("modelgen: error: ") and fragment in lines[0], err
         assert "Traceback" not in err
+
+
+# --- harmonic balance from the command line ---------------------------------------------------------------
+
+def test_hb_json_shape_on_duffing(capsys):
+    code = main(["hb", "duffing", "--set", "gamma=0.1", "--omega-min", "0.5", "--omega-max", "2.0",
+                 "--harmonics", "1", "--samples", "16", "--json"])
+    out = capsys.readouterr().out
+    assert code == 0
+    data = json.loads(out)
+    assert {"branch", "folds", "bifurcations"} <= set(data)
+    point = data["branch"][0]
+    assert {"f_hz", "omega", "amplitudes", "stable", "max_multiplier"} <= set(point)
+    assert len(data["folds"]) == 2
+    assert all({"f_hz", "omega", "amplitude"} <= set(f) for f in data["folds"])
+    # the branch leaves the range at both ends and the folds lie inside it
+    assert all(0.5 < f["omega"] < 2.0 for f in data["folds"])
+
+
+@pytest.mark.parametrize("argv", [
+    ["hb", "duffing", "--omega-min", "0.5", "--omega-max", "2", "--harmonics", "0"],
+    ["hb", "duffing", "--omega-min", "0.5", "--omega-max", "2", "--harmonics", "5", "--samples", "10"],
+    ["hb", "duffing", "--omega-min", "2", "--omega-max", "1"],
+    ["hb", "duffing"],
+])
+def test_hb_bad_input_is_one_line(capsys, argv):
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code != 0 and err.startswith("modelgen: error:") and err.count("\n") == 1

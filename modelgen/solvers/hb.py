@@ -203,8 +203,14 @@ def build_harmonic_balance(model: CasadiModel, harmonics: int, samples: int | No
 
 
 def default_samples(harmonics: int) -> int:
-    """4H + 1 rounded up to a power of two, at least 64 (see the convergence study)."""
-    needed = max(4 * harmonics + 1, 64)
+    """At least 256 samples, and at least 4H + 1 rounded up to a power of two.
+
+    From studies/hb_convergence.py on the seed model (H = 10): with N = 64 the
+    AFT residual of the backlash force is too coarse and continuation stalls
+    near the lower fold; N = 128, 256, 512 put the folds at 1383.85/1436.07,
+    1383.85/1436.04 and 1383.82/1436.03 Hz.
+    """
+    needed = max(4 * harmonics + 1, 256)
     return 1 << (needed - 1).bit_length()
 
 

@@ -1,0 +1,51 @@
+"""Convergence of the harmonic-balance fold frequencies of the seed model in H and N.
+
+Usage: python studies/hb_convergence.py [--quick]
+
+The backlash force is non-smooth, so the AFT residual converges slowly in the
+number of time samples N, and the Fourier series slowly in H. The study traces
+case I over 1300-1500 Hz (the first multi-valued band) for a grid of (H, N),
+prints both fold frequencies and the time taken, and writes the table to
+studies/output/hb_convergence.json. The defaults of `modelgen hb` come from it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from modelgen import load_model
+from modelgen.harmonic import frequency_response
+from modelgen.response import omega_from_hz
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--out", default="studies/output")
+    args = parser.parse_args()
+    model = load_model("double-mesh-helical", {"case": "I"})
+    lo, hi = omega_from_hz(model, 1300), omega_from_hz(model, 1500)
+    grid = [(5, 128), (10, 64), (10, 128), (10, 256), (10, 512), (20, 256), (20, 512)]
+    if args.quick:
+        grid = [(10, 128), (10, 256)]
+    rows = []
+    print(f"{'H':>3} {'N':>5} {'status':>10} {'fold 1 [Hz]':>12} {'fold 2 [Hz]':>12} {'points':>7} {'time [s]':>9}")
+    for H, N in grid:
+        start = time.perf_counter()
+        response = frequency_response(model, lo, hi, harmonics=H, samples=N)
+        elapsed = time.perf_counter() - start
+        folds = sorted(e.f_hz for e in response.folds)
+        rows.append({"H": H, "N": N, "status": response.status, "message": response.message,
+                     "folds_hz": folds, "points": len(response.points), "seconds": elapsed})
+        shown = [f"{f:12.3f}" for f in folds[:2]] + [f"{'-':>12}"] * (2 - len(folds[:2]))
+        print(f"{H:>3} {N:>5} {response.status:>10} {' '.join(shown)} {len(response.points):>7} {elapsed:9.1f}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "hb_convergence.json").write_text(json.dumps(rows, indent=2))
+
+
+if __name__ == "__main__":
+    main()
