@@ -19,11 +19,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-import sympy as sp
 
 from modelgen import load_model
 from modelgen.numeric.codegen import compile_library, find_compiler, generate_source
-from modelgen.symbolic.functions import NUMPY_MODULE
+from numpy_rhs import lambdified_rhs
 
 C_LOOP = r"""
 #include <stdio.h>
@@ -87,21 +86,7 @@ def main() -> int:
     compiled, vm = model.compiled(), model.vm()
     f_c, f_vm = compiled.function("rhs"), vm.function("rhs")
 
-    # SymPy lambdify of the same scaled right-hand side, from the reduced equations.
-    reduced, spec = model.reduced, model.spec
-    n = reduced.dimension()
-    tau, xs = sp.Symbol("tau"), sp.symbols(f"x0:{2 * n}")
-    psyms = sp.symbols(f"p0:{len(cm.parameter_names)}")
-    values = dict(zip(psyms[1:], p[1:]))
-    omega_h = float(spec.scaling.time_scale.subs({s: v for s, v in zip(spec.parameters, p[1:])}))
-    length = float(spec.scaling.length_scale.subs({s: v for s, v in zip(spec.parameters, p[1:])}))
-    subs = {spec.time: tau / omega_h, spec.omega: psyms[0] * omega_h}
-    subs.update({s: xs[i] * length for i, s in enumerate(reduced.states)})
-    subs.update({s: xs[n + i] * length * omega_h for i, s in enumerate(reduced.rates)})
-    subs.update({s: ps for s, ps in zip(spec.parameters, psyms[1:])})
-    accel = [a.xreplace(dict(spec.definitions)).xreplace(subs) / (length * omega_h**2) for a in reduced.accelerations]
-    exprs = [xs[n + i] / 1 for i in range(n)] + accel
-    f_np = sp.lambdify((tau, xs, psyms), exprs, modules=[NUMPY_MODULE, "numpy"])
+    f_np = lambdified_rhs(model)
     check = np.array(f_np(0.1, states[0], p), dtype=float)
     reference = np.array(f_c(0.1, states[0], p), dtype=float).ravel()
     assert np.allclose(check, reference, rtol=1e-9, atol=1e-12), "lambdify and C disagree"

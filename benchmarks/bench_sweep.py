@@ -21,12 +21,11 @@ import time
 from pathlib import Path
 
 import numpy as np
-import sympy as sp
 
 from modelgen import load_model
 from modelgen.numeric.codegen import find_compiler, generate_source
 from modelgen.response import IntegrationSettings, frequency_grid, sweep_frequencies
-from modelgen.symbolic.functions import NUMPY_MODULE
+from numpy_rhs import lambdified_rhs
 
 C_RK4 = r"""
 #include <stdio.h>
@@ -73,34 +72,15 @@ int main(int argc, char **argv) {
 """
 
 
-def numpy_rhs(model):
-    """The scaled right-hand side as a NumPy function (SymPy lambdify), for the Python baselines."""
-    cm, reduced, spec = model.casadi, model.reduced, model.spec
-    n = reduced.dimension()
-    p = np.array(cm.parameter_defaults)
-    tau, xs = sp.Symbol("tau"), sp.symbols(f"x0:{2 * n}")
-    omega_bar = sp.Symbol("W")
-    values = {s: v for s, v in zip(spec.parameters, p[1:])}
-    omega_h = float(spec.scaling.time_scale.subs(values))
-    length = float(spec.scaling.length_scale.subs(values))
-    subs = {spec.time: tau / omega_h, spec.omega: omega_bar * omega_h}
-    subs.update({s: xs[i] * length for i, s in enumerate(reduced.states)})
-    subs.update({s: xs[n + i] * length * omega_h for i, s in enumerate(reduced.rates)})
-    accel = [a.xreplace(dict(spec.definitions)).xreplace(subs).subs(values) / (length * omega_h**2)
-             for a in reduced.accelerations]
-    f = sp.lambdify((tau, xs, omega_bar), [xs[n + i] for i in range(n)] + accel, modules=[NUMPY_MODULE, "numpy"])
-    return lambda t, x, w: np.array(f(t, x, w), dtype=float)
-
-
-def python_rk4(f, x, omega, periods, N):
-    h = 2 * np.pi / (omega * N)
+def python_rk4(f, x, p, periods, N):
+    h = 2 * np.pi / (p[0] * N)
     for _ in range(periods):
         t = 0.0
         for _ in range(N):
-            k1 = f(t, x, omega)
-            k2 = f(t + h / 2, x + h / 2 * k1, omega)
-            k3 = f(t + h / 2, x + h / 2 * k2, omega)
-            k4 = f(t + h, x + h * k3, omega)
+            k1 = f(t, x, p)
+            k2 = f(t + h / 2, x + h / 2 * k1, p)
+            k3 = f(t + h / 2, x + h / 2 * k2, p)
+            k4 = f(t + h, x + h * k3, p)
             x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             t += h
     return x
@@ -151,19 +131,20 @@ def main() -> int:
                      for _ in range(args.repeats)]
         rows.append(("plain C RK4 loop on generated rhs", times))
 
-    f = numpy_rhs(model)
+    f = lambdified_rhs(model)
+    p1 = model.casadi.parameter_vector(1.0)
     x0 = np.zeros(model.casadi.n_states)
     x0[:2] = 1.01
     subset_periods = 3
     start = time.perf_counter()
-    python_rk4(f, x0, 1.0, subset_periods, args.steps)
+    python_rk4(f, x0, p1, subset_periods, args.steps)
     rows.append((f"NumPy rhs, Python RK4 ({subset_periods} periods)",
                  [(time.perf_counter() - start) / (subset_periods * args.steps)]))
 
     from scipy.integrate import solve_ivp
 
     start = time.perf_counter()
-    solve_ivp(lambda t, x: f(t, x, 1.0), (0, subset_periods * 2 * np.pi), x0, method="RK45", rtol=1e-8, atol=1e-10)
+    solve_ivp(lambda t, x: f(t, x, p1), (0, subset_periods * 2 * np.pi), x0, method="RK45", rtol=1e-8, atol=1e-10)
     rows.append((f"solve_ivp RK45 rtol 1e-8 ({subset_periods} periods)",
                  [(time.perf_counter() - start) / (subset_periods * args.steps)]))
 
