@@ -111,6 +111,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overlay-sweep", type=float, metavar="DF_HZ",
                    help="also run up/down sweeps at this frequency step and draw them in the plot")
 
+    p = sub.add_parser("shoot", help="periodic solutions by shooting with continuation, Floquet multipliers, branch switching")
+    _add_model_options(p)
+    p.add_argument("--fmin", type=float, metavar="HZ")
+    p.add_argument("--fmax", type=float, metavar="HZ")
+    p.add_argument("--omega-min", type=float, help="lower end in rad per model time unit")
+    p.add_argument("--omega-max", type=float, help="upper end in rad per model time unit")
+    p.add_argument("--steps-per-period", type=int, default=200, help="RK4 steps per excitation period")
+    p.add_argument("--segments", type=int, default=1, help="multiple-shooting segments (1: single shooting)")
+    p.add_argument("--nu", type=int, default=1, help="period multiple of the traced orbit")
+    p.add_argument("--down", action="store_true", help="start at the upper end and continue downward")
+    p.add_argument("--no-switch", action="store_true", help="do not follow period-doubled branches")
+    p.add_argument("--ds", type=float)
+    p.add_argument("--ds-max", type=float)
+    p.add_argument("--max-steps", type=int, default=5000)
+    p.add_argument("--plot", metavar="FILE.png")
+    p.add_argument("--coordinates", help="comma-separated coordinates to plot (default: all)")
+
     p = sub.add_parser("loadshare", help="dynamic factors and load share of every mesh, cases I and II")
     _add_model_options(p)
     p.add_argument("--fm", default="550,1155", help="comma-separated mesh frequencies in Hz (default 550,1155)")
@@ -448,6 +465,69 @@ def _omega_range(args, model):
     return args.omega_min, args.omega_max
 
 
+def _response_lines(response, label: str, parameter: str | None = None) -> list[str]:
+    first = next(iter(response.points[0].coordinates)) if response.points else "?"
+    lines = [f"model {response.model}: {label}; {len(response.points)} points; {response.status}: {response.message}"]
+    for e in response.events:
+        where = f"{e.f_hz:.4f} Hz" if not parameter else f"{parameter} = {e.parameter:.8g}"
+        lines.append(f"{e.kind:>16} at {where} (Omega/omega_h = {e.omega:.8g}), {first} amplitude/L = "
+                     f"{e.coordinates[first]['amplitude']:.6g}")
+    if not response.events:
+        lines.append("no folds or bifurcations on this branch")
+    return lines
+
+
+def _progress_printer(args):
+    quiet = args.json or not sys.stderr.isatty()
+
+    def progress(n, lam):
+        if not quiet:
+            sys.stderr.write(f"\r[modelgen] continuation: {n} points, at {lam:.6g}   ")
+            sys.stderr.flush()
+
+    return quiet, progress
+
+
+def cmd_shoot(args) -> int:
+    from .periodic import shooting_response
+    from .results import response_data
+    from .solvers.shooting import check_shooting
+
+    _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
+    check_shooting(args.steps_per_period, args.segments, args.nu)
+    model = _model(args)
+    quiet, progress = _progress_printer(args)
+    lo, hi = _omega_range(args, model)
+    responses = shooting_response(model, lo, hi, args.steps_per_period, args.segments, args.nu, args.ds,
+                                  args.ds_max, args.max_steps, "down" if args.down else "up",
+                                  switch=not args.no_switch, progress=progress)
+    if not quiet:
+        sys.stderr.write("\n")
+    main_response = responses[0]
+    data = response_data(main_response)
+    data["method"] = (f"shooting ({args.segments} segment(s), {args.steps_per_period} RK4 steps per period) + "
+                      "pseudo-arclength continuation, monodromy multipliers")
+    data["steps_per_period"], data["segments"] = args.steps_per_period, args.segments
+    data["switched_branches"] = [response_data(r) for r in responses[1:]]
+    if args.plot:
+        from .plots import plot_response
+
+        coordinates = args.coordinates.split(",") if args.coordinates else None
+        data["plot"] = str(plot_response(main_response, args.plot, coordinates, extra=responses[1:]))
+    lines = []
+    for r in responses:
+        lines += _response_lines(r, f"shooting, period {r.nu} T")
+    if "plot" in data:
+        lines.append(f"wrote {data['plot']}")
+    _emit(args, data, "\n".join(lines))
+    failed = [r for r in responses if r.status in ("stalled", "newton-failed")]
+    if failed:
+        print(f"modelgen: error: continuation {failed[0].status}: {failed[0].message}; partial branch kept",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
 def cmd_hb(args) -> int:
     from .harmonic import frequency_response, parameter_response
     from .results import response_data
@@ -517,6 +597,7 @@ COMMANDS = {
     "models": cmd_models, "params": cmd_params, "derive": cmd_derive, "modes": cmd_modes,
     "static": cmd_static, "codegen": cmd_codegen, "report": cmd_report,
     "simulate": cmd_simulate, "sweep": cmd_sweep, "loadshare": cmd_loadshare, "hb": cmd_hb,
+    "shoot": cmd_shoot,
 }
 
 

@@ -158,7 +158,7 @@ def plot_load_sharing(results: dict, path: str | Path, periods_shown: int = 3) -
 
 
 def plot_response(response, path: str | Path, coordinates: list[str] | None = None, measure: str = "amplitude",
-                  sweep=None) -> Path:
+                  sweep=None, extra=()) -> Path:
     """Continuation branch: stable solid, unstable dashed, folds and bifurcations marked, optional sweep overlay."""
     names = coordinates or list(response.points[0].coordinates)
     parameter = response.parameter
@@ -172,17 +172,23 @@ def plot_response(response, path: str | Path, coordinates: list[str] | None = No
                 columns = sweep.table(branch)
                 ax.plot(columns["f_hz"], columns[f"{name}_{measure}"], ".", ms=3, alpha=0.6,
                         color="tab:blue" if branch.direction == "up" else "tab:red", label=f"sweep {branch.direction}")
-        xs = np.array([x_of(pt) for pt in response.points])
-        ys = np.array([pt.coordinates[name][measure] for pt in response.points])
-        stable = np.array([bool(pt.stable) if pt.stable is not None else True for pt in response.points])
-        start = 0
-        for i in range(1, len(xs) + 1):
-            if i == len(xs) or stable[i] != stable[start]:
-                segment = slice(start, min(i + 1, len(xs)))
-                ax.plot(xs[segment], ys[segment], color="k", lw=1.3, ls="-" if stable[start] else "--")
-                start = i
+        colours = ["k", "tab:brown", "tab:cyan", "tab:olive", "tab:pink"]
+        for number, branch in enumerate((response, *extra)):
+            xs = np.array([x_of(pt) for pt in branch.points])
+            ys = np.array([pt.coordinates[name][measure] for pt in branch.points])
+            stable = np.array([bool(pt.stable) if pt.stable is not None else True for pt in branch.points])
+            colour = colours[min(number, len(colours) - 1)] if branch.nu == response.nu or number == 0 else \
+                colours[min(int(np.log2(max(branch.nu, 1))) + 1, len(colours) - 1)]
+            start = 0
+            for i in range(1, len(xs) + 1):
+                if i == len(xs) or stable[i] != stable[start]:
+                    segment = slice(start, min(i + 1, len(xs)))
+                    label = f"period {branch.nu}" if number and start == 0 else None
+                    ax.plot(xs[segment], ys[segment], color=colour, lw=1.3, ls="-" if stable[start] else "--",
+                            label=label)
+                    start = i
         for kind, (marker, color) in markers.items():
-            events = [e for e in response.events if e.kind == kind]
+            events = [e for b in (response, *extra) for e in b.events if e.kind == kind]
             if events:
                 ex = [e.f_hz if parameter is None else e.parameter for e in events]
                 ax.plot(ex, [e.coordinates[name][measure] for e in events], marker, color=color, ms=6,
@@ -193,11 +199,12 @@ def plot_response(response, path: str | Path, coordinates: list[str] | None = No
     from matplotlib.lines import Line2D
 
     handles += [Line2D([], [], color="k", ls="-"), Line2D([], [], color="k", ls="--")]
-    labels += ["stable (HB)", "unstable (HB)"]
+    labels += ["stable", "unstable"]
     unique = dict(zip(labels, handles))
     axes[0, 0].legend(unique.values(), unique.keys(), fontsize=8)
-    axes[0, 0].set_title(f"{response.model}: harmonic balance H = {response.harmonics}, N = {response.samples}"
-                         + (f", nu = {response.nu}" if response.nu > 1 else ""))
+    method = (f"harmonic balance H = {response.harmonics}, N = {response.samples}" if response.harmonics
+              else f"shooting, {response.samples} RK4 steps per period")
+    axes[0, 0].set_title(f"{response.model}: {method}" + (f", nu = {response.nu}" if response.nu > 1 else ""))
     axes[-1, 0].set_xlabel("mesh frequency [Hz]" if parameter is None else parameter)
     fig.tight_layout()
     return _save(fig, path)

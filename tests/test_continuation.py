@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from modelgen import load_model
@@ -12,18 +11,9 @@ from modelgen.errors import SolveError
 from modelgen.harmonic import frequency_response
 from modelgen.solvers.continuation import Settings, continue_branch
 
+from oracles import mathieu_multipliers
+
 ZETA, KAPPA, FM = 0.02, 0.3, 2.0
-
-
-def mathieu_multipliers(omega: float) -> np.ndarray:
-    """Floquet multipliers of z'' + 2 zeta z' + (1 + kappa sin(W t)) z = 0 by SciPy (DOP853, rtol 1e-12)."""
-    def rhs(t, y):
-        z = y.reshape(2, 2)
-        A = np.array([[0.0, 1.0], [-(1 + KAPPA * np.sin(omega * t)), -2 * ZETA]])
-        return (A @ z).ravel()
-
-    sol = solve_ivp(rhs, (0, 2 * np.pi / omega), np.eye(2).ravel(), method="DOP853", rtol=1e-12, atol=1e-14)
-    return np.linalg.eigvals(sol.y[:, -1].reshape(2, 2))
 
 
 def test_period_doubling_at_the_mathieu_tongue_boundaries():
@@ -38,7 +28,7 @@ def test_period_doubling_at_the_mathieu_tongue_boundaries():
     assert len(doublings) == 2
 
     def edge(omega):
-        mu = mathieu_multipliers(omega)
+        mu = mathieu_multipliers(omega, ZETA, KAPPA)
         return np.max(np.abs(mu)) - 1
 
     exact = sorted([brentq(edge, 1.7, 2.0, xtol=1e-12), brentq(edge, 2.0, 2.3, xtol=1e-12)])

@@ -48,6 +48,8 @@ class Settings:
     target_iterations: int = 3
     lam_scale: float = 1.0
     locate_tol: float = 1e-10
+    stop_at: tuple[str, ...] = ()  # event kinds that end the branch (e.g. meeting another branch)
+    close_loops: bool = True  # stop when the branch returns to its first point (an isola)
 
     def __post_init__(self) -> None:
         if not self.lam_min < self.lam_max:
@@ -153,18 +155,28 @@ class _Corrector:
 
 def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Settings,
                     direction: int = 1, monitor: Callable | None = None,
-                    progress: Callable[[int, float], None] | None = None) -> Branch:
+                    progress: Callable[[int, float], None] | None = None,
+                    start_tangent: np.ndarray | None = None) -> Branch:
     """Trace a branch from (x0, lam0) toward increasing (direction=1) or decreasing lam.
 
-    Never raises on a failure along the way: the branch so far is returned
-    with ``status`` and a ``message`` saying where it stopped.
+    With ``start_tangent`` (x-part and lam-part, unscaled lam) the start is
+    taken to be on the branch already and the first step goes along that
+    direction: branch switching at a branch point, where the tangent is not
+    unique. Never raises on a failure along the way: the branch so far is
+    returned with ``status`` and a ``message`` saying where it stopped.
     """
     c = _Corrector(problem, settings)
-    x, _ = c.newton_fixed_lam(np.asarray(x0, dtype=float), float(lam0))
-    u = c.scaled(x, lam0)
-    guess = np.zeros(len(u))
-    guess[-1] = direction
-    t = c.tangent(u, guess)
+    if start_tangent is None:
+        x, _ = c.newton_fixed_lam(np.asarray(x0, dtype=float), float(lam0))
+        u = c.scaled(x, lam0)
+        guess = np.zeros(len(u))
+        guess[-1] = direction
+        t = c.tangent(u, guess)
+    else:
+        u = c.scaled(np.asarray(x0, dtype=float), lam0)
+        t = np.array(start_tangent, dtype=float)
+        t[-1] /= settings.lam_scale
+        t /= np.linalg.norm(t)
     points = [_point(c, u, t, 0, monitor)]
     events: list[Event] = []
     ds = settings.ds
@@ -184,11 +196,19 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
         u_new, iterations = result
         t_new = c.tangent(u_new, t)
         new_point = _point(c, u_new, t_new, iterations, monitor)
-        events += _events(c, points[-1], new_point, u, t, u_new, ds, len(points) - 1, monitor)
+        new_events = _events(c, points[-1], new_point, u, t, u_new, ds, len(points) - 1, monitor)
+        events += new_events
         points.append(new_point)
         u, t = u_new, t_new
         if progress is not None:
             progress(len(points), new_point.lam)
+        ending = [e for e in new_events if e.kind in settings.stop_at]
+        if ending:
+            status, message = "completed", f"reached a {ending[0].kind} at lam = {ending[0].point.lam:.8g}"
+            break
+        if settings.close_loops and len(points) > 10 and np.linalg.norm(u - c.scaled(points[0].x, points[0].lam)) < 0.5 * ds:
+            status, message = "completed", f"the branch closed on itself at lam = {new_point.lam:.8g}"
+            break
         if not settings.lam_min <= new_point.lam <= settings.lam_max:
             status, message = "completed", f"left the range [{settings.lam_min:g}, {settings.lam_max:g}]"
             break

@@ -76,18 +76,14 @@ def check_steps(steps_per_period: int) -> None:
         raise SolveError(f"steps per period must be an integer >= {MIN_STEPS_PER_PERIOD}, got {steps_per_period}")
 
 
-def build_period_maps(model: CasadiModel, steps_per_period: int, block: int = DEFAULT_BLOCK) -> PeriodMaps:
-    """CasADi period maps (evaluated by the virtual machine until compiled)."""
-    check_steps(steps_per_period)
-    N = int(steps_per_period)
-    rhs, outputs = model.function("rhs"), model.function("outputs")
+def rk4_step(model: CasadiModel, steps_per_period: int, c_name: str) -> tuple[ca.Function, ca.Function]:
+    """One RK4 step of z = [t; x] with h = 2 pi / (Omega N), split into hoisted coefficients c(p) and step(z, c, p)."""
+    rhs = model.function("rhs")
     n, n_p = model.n_states, len(model.parameter_names)
-    c_name = f"{model.c_name}_rk4_{N}"
-
     z = ca.SX.sym("z", n + 1)
     p = ca.SX.sym("p", n_p)
     t, x = z[0], z[1:]
-    h = 2 * np.pi / (p[0] * N)
+    h = 2 * np.pi / (p[0] * int(steps_per_period))
     k1 = rhs(t, x, p)
     k2 = rhs(t + h / 2, x + h / 2 * k1, p)
     k3 = rhs(t + h / 2, x + h / 2 * k2, p)
@@ -98,6 +94,17 @@ def build_period_maps(model: CasadiModel, steps_per_period: int, block: int = DE
     coefficients = ca.Function(f"{c_name}_coefficients", [p], [ca.vertcat(*parametric) if parametric else ca.SX(0, 1)])
     # Bare parameters stay in the core; only computed parametric parts are hoisted.
     step = ca.Function(f"{c_name}_step", [z, c, p], [ca.cse(core)])
+    return coefficients, step
+
+
+def build_period_maps(model: CasadiModel, steps_per_period: int, block: int = DEFAULT_BLOCK) -> PeriodMaps:
+    """CasADi period maps (evaluated by the virtual machine until compiled)."""
+    check_steps(steps_per_period)
+    N = int(steps_per_period)
+    outputs = model.function("outputs")
+    n, n_p = model.n_states, len(model.parameter_names)
+    c_name = f"{model.c_name}_rk4_{N}"
+    coefficients, step = rk4_step(model, N, c_name)
     accumulate = step.mapaccum(f"{c_name}_steps", N)
 
     x0, pm = ca.MX.sym("x0", n), ca.MX.sym("p", n_p)

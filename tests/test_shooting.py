@@ -1,0 +1,97 @@
+"""Shooting: Floquet multipliers against SciPy, Mathieu band, Duffing folds against HB, period-doubling cascade."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from modelgen import load_model
+from modelgen.errors import SolveError
+from modelgen.harmonic import frequency_response
+from modelgen.periodic import shooting_for, shooting_response
+from modelgen.solvers.integrate import advance
+from modelgen.solvers.shooting import ShootingProblem, check_shooting, spread_over_segments
+
+from oracles import mathieu_multipliers
+
+ZETA, KAPPA, FM = 0.02, 0.3, 2.0
+
+
+@pytest.fixture(scope="module")
+def pressed():
+    """Clearance oscillator pressed into contact: its variational equation is the damped Mathieu equation."""
+    return load_model("clearance-oscillator", {"zeta": ZETA, "kappa": KAPPA, "Fm": FM, "Fa": 0.0})
+
+
+@pytest.mark.parametrize("segments", [1, 4])
+def test_multipliers_match_scipy_mathieu(pressed, segments):
+    shooting = shooting_for(pressed, 400, segments, 1)
+    for omega in (1.5, 1.95, 2.05, 2.6):
+        p = pressed.casadi.parameter_vector(omega)
+        problem = ShootingProblem(shooting, p)
+        x0 = spread_over_segments(shooting, np.array([FM + 1, 0.0]), omega, p)
+        # the periodic solution itself does not matter for a linear variational equation
+        mu = np.sort_complex(problem.multipliers(x0, omega))
+        assert np.allclose(mu, np.sort_complex(mathieu_multipliers(omega, ZETA, KAPPA)), atol=1e-8)
+
+
+def test_principal_parametric_band(pressed):
+    responses = shooting_response(pressed, 1.6, 2.4, steps=400, switch=False)
+    doublings = sorted(e.omega for e in responses[0].events if e.kind == "period-doubling")
+
+    def edge(omega):
+        return np.max(np.abs(mathieu_multipliers(omega, ZETA, KAPPA))) - 1
+
+    exact = [brentq(edge, 1.7, 2.0, xtol=1e-12), brentq(edge, 2.0, 2.3, xtol=1e-12)]
+    assert np.allclose(doublings, exact, rtol=1e-6)
+
+
+def test_duffing_folds_agree_with_harmonic_balance_at_large_h():
+    model = load_model("duffing", {"zeta": 0.05, "gamma": 0.1, "F": 0.3})
+    shot = shooting_response(model, 0.5, 2.5, steps=400, switch=False)[0]
+    hb = frequency_response(model, 0.5, 2.5, harmonics=15, samples=64)
+    f_shoot = sorted(e.omega for e in shot.folds)
+    f_hb = sorted(e.omega for e in hb.folds)
+    assert len(f_shoot) == len(f_hb) == 2
+    assert np.allclose(f_shoot, f_hb, rtol=1e-6)
+
+
+def test_fold_converges_at_fourth_order_in_the_steps():
+    """Smooth model: the shooting fold frequency error falls as N^-4 (reference N = 800)."""
+    model = load_model("duffing", {"zeta": 0.05, "gamma": 0.1, "F": 0.3})
+    def upper_fold(N):
+        response = shooting_response(model, 1.1, 1.3, steps=N, switch=False, ds_max=0.005)[0]
+        return max(e.omega for e in response.folds)
+    reference = upper_fold(800)
+    steps = [40, 80, 160]
+    errors = [abs(upper_fold(N) - reference) for N in steps]
+    slope = -np.polyfit(np.log(steps), np.log(errors), 1)[0]
+    assert slope > 3.5, (errors, slope)
+
+
+def test_period_doubling_cascade_with_branch_switching():
+    """Strongly forced clearance oscillator: period 1 -> 2 -> 4; the period-2 orbit is confirmed in the time domain."""
+    model = load_model("clearance-oscillator", {"zeta": 0.05, "Fm": 0.2, "Fa": 0.6, "kappa": 0.0})
+    responses = shooting_response(model, 0.7, 1.3, steps=300)
+    periods = [r.nu for r in responses]
+    assert 2 in periods and 4 in periods
+    period2 = next(r for r in responses if r.nu == 2)
+    stable = [pt for pt in period2.points if pt.stable]
+    assert stable
+    pt = stable[len(stable) // 2]
+    maps = model.period_maps(300)
+    p = model.casadi.parameter_vector(pt.omega)
+    x0 = pt.x[:2]
+    after_one = advance(maps, x0, p, 1)
+    after_two = advance(maps, x0, p, 2)
+    assert np.max(np.abs(after_two - x0)) < 1e-8          # closes after two excitation periods
+    assert np.max(np.abs(after_one - x0)) > 1e-3          # but not after one: a genuine period-2 orbit
+    settled = advance(maps, x0 + np.array([1e-3, -1e-3]), p, 400)
+    assert np.max(np.abs(settled - x0)) < 1e-6 or np.max(np.abs(settled - after_one)) < 1e-6  # attracting
+
+
+@pytest.mark.parametrize("args", [(10, 1, 1), (200, 0, 1), (200, 3, 1), (200, 1, 0)])
+def test_bad_shooting_settings(args):
+    with pytest.raises(SolveError):
+        check_shooting(*args)
