@@ -11,7 +11,6 @@ ratios within one run, not absolute times across runs.
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
@@ -21,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from modelgen import load_model
-from modelgen.numeric.codegen import compile_library, find_compiler, generate_source
+from modelgen.numeric.codegen import find_compiler, generate_source
 from numpy_rhs import lambdified_rhs
 
 C_LOOP = r"""

@@ -537,13 +537,7 @@ def cmd_hb(args) -> int:
     samples = args.samples if args.samples is not None else default_samples(max(args.harmonics, 1))
     check_discretisation(args.harmonics, samples, args.nu)
     model = _model(args)
-    quiet = args.json or not sys.stderr.isatty()
-
-    def progress(n, lam):
-        if not quiet:
-            sys.stderr.write(f"\r[modelgen] continuation: {n} points, at {lam:.6g}   ")
-            sys.stderr.flush()
-
+    quiet, progress = _progress_printer(args)
     if not quiet:
         print("[modelgen] compiling the harmonic-balance residual (cached after the first run)", file=sys.stderr)
     if args.param:
@@ -572,17 +566,9 @@ def cmd_hb(args) -> int:
             f = [pt.f_hz for pt in response.points]
             sweep = sweep_frequencies(model, frequency_grid(min(f), max(f), df=args.overlay_sweep), "both")
         data["plot"] = str(plot_response(response, args.plot, coordinates, sweep=sweep))
-    first = next(iter(response.points[0].coordinates)) if response.points else "?"
-    unit = "Hz" if not args.param else args.param
-    lines = [f"model {response.model}: harmonic balance H = {response.harmonics}, N = {response.samples}"
-             + (f", nu = {response.nu}" if response.nu > 1 else "")
-             + f"; {len(response.points)} points; {response.status}: {response.message}"]
-    for e in response.events:
-        where = f"{e.f_hz:.4f} Hz" if not args.param else f"{args.param} = {e.parameter:.8g}"
-        lines.append(f"{e.kind:>16} at {where} (Omega/omega_h = {e.omega:.8g}), {first} amplitude/L = "
-                     f"{e.coordinates[first]['amplitude']:.6g}")
-    if not response.events:
-        lines.append("no folds or bifurcations on this branch")
+    label = (f"harmonic balance H = {response.harmonics}, N = {response.samples}"
+             + (f", nu = {response.nu}" if response.nu > 1 else ""))
+    lines = _response_lines(response, label, args.param)
     if "plot" in data:
         lines.append(f"wrote {data['plot']}")
     _emit(args, data, "\n".join(lines))

@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
-import casadi as ca
 import numpy as np
 
 from .analysis import coordinate_indices

@@ -109,6 +109,7 @@ def shooting_response(model: Model, omega_min: float, omega_max: float, steps: i
     responses = [_package(model, shooting, branch, p, measures)]
     queue = [(shooting, problem, branch)]
     reached: list[tuple[int, float]] = []  # (nu, lam) where a switched branch met its parent again
+    traced: list[tuple[int, Branch]] = []
     while switch and queue and len(responses) <= max_switches:
         parent_shooting, parent_problem, parent = queue.pop(0)
         for event in parent.events:
@@ -117,15 +118,25 @@ def shooting_response(model: Model, omega_min: float, omega_max: float, steps: i
             lam = event.point.lam
             if any(nu == 2 * parent_shooting.nu and abs(lam - end) < 1e-3 * (1 + abs(lam)) for nu, end in reached):
                 continue  # the period-2 branch born here was already traced from its other end
+            if any(_passes_near(branch_, event.point, parent_shooting.n_states, settings.ds_max)
+                   for nu, branch_ in traced if nu == 2 * parent_shooting.nu):
+                continue
             child = _switch(model, parent_shooting, parent_problem, event.point, settings, p, progress)
             if child is None:
                 continue
             child_shooting, child_problem, child_branch = child
+            traced.append((child_shooting.nu, child_branch))
             responses.append(_package(model, child_shooting, child_branch, p, measures))
             if child_branch.message.startswith("reached a branch-point"):
                 reached.append((child_shooting.nu, child_branch.points[-1].lam))
             queue.append(child)
     return responses
+
+
+def _passes_near(branch: Branch, point, n: int, ds: float) -> bool:
+    """Whether a traced branch comes back to a bifurcation point (so it was born there too)."""
+    target = np.concatenate([point.x[:n], [point.lam]])
+    return any(np.linalg.norm(np.concatenate([pt.x[:n], [pt.lam]]) - target) < 5 * ds for pt in branch.points[5:])
 
 
 def _switch(model, shooting: Shooting, problem: ShootingProblem, point, settings: Settings, p, progress):

@@ -183,7 +183,9 @@ def plot_response(response, path: str | Path, coordinates: list[str] | None = No
             for i in range(1, len(xs) + 1):
                 if i == len(xs) or stable[i] != stable[start]:
                     segment = slice(start, min(i + 1, len(xs)))
-                    label = f"period {branch.nu}" if number and start == 0 else None
+                    name_of = (f"harmonic balance, H = {branch.harmonics}" if branch.harmonics
+                               else f"shooting, period {branch.nu}")
+                    label = name_of if number and start == 0 else None
                     ax.plot(xs[segment], ys[segment], color=colour, lw=1.3, ls="-" if stable[start] else "--",
                             label=label)
                     start = i

@@ -62,7 +62,7 @@ def derive_text(model: Model, latex: bool = False, show_reduced: bool = False, e
     data = derive_data(model)
     equations = _equations(model, expanded)
     compact = not expanded and model.symbolic.compact_equations() is not None
-    spec, symbolic, reduced = model.spec, model.symbolic, model.reduced
+    spec, reduced = model.spec, model.reduced
     lines = [f"model {model.name}", ""]
     lines.append(f"physical coordinates: {', '.join(data['physical_coordinates'])}")
     lines.append("governing equations (physical coordinates" + (

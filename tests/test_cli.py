@@ -487,3 +487,26 @@ def test_hb_bad_input_is_one_line(capsys, argv):
     code = main(argv)
     err = capsys.readouterr().err
     assert code != 0 and err.startswith("modelgen: error:") and err.count("\n") == 1
+
+
+# --- shooting from the command line -----------------------------------------------------------------------
+
+def test_shoot_json_has_the_hb_shape(capsys):
+    code = main(["shoot", "duffing", "--set", "gamma=0.1", "--omega-min", "0.8", "--omega-max", "1.6",
+                 "--steps-per-period", "100", "--json"])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0
+    assert {"branch", "folds", "bifurcations", "switched_branches"} <= set(data)
+    assert {"f_hz", "omega", "amplitudes", "stable", "max_multiplier"} <= set(data["branch"][0])
+    assert len(data["folds"]) == 2
+
+
+@pytest.mark.parametrize("argv", [
+    ["shoot", "duffing", "--omega-min", "0.5", "--omega-max", "2", "--steps-per-period", "10"],
+    ["shoot", "duffing", "--omega-min", "0.5", "--omega-max", "2", "--segments", "3"],
+    ["shoot", "duffing", "--omega-min", "2", "--omega-max", "1"],
+])
+def test_shoot_bad_input_is_one_line(capsys, argv):
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code != 0 and err.startswith("modelgen: error:") and err.count("\n") == 1

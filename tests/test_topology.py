@@ -9,7 +9,6 @@ give the closed-form behaviour of the train it describes.
 from __future__ import annotations
 
 import dataclasses
-import textwrap
 from pathlib import Path
 
 import numpy as np

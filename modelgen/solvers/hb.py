@@ -180,7 +180,6 @@ def build_harmonic_balance(model: CasadiModel, harmonics: int, samples: int | No
     delta1 = ca.vertcat(*hill_rows)
     # dR/dOmega: w = Omega/nu enters through w^2 D^2, the sample times and the velocities.
     gt = jac_t.map(N)(times, states, p)[n:, :]                       # n x N
-    Jv = ca.vertcat(*[ca.horzcat(*[J[n + i, n + j::2 * n].T for j in range(n)]) for i in range(n)])
     velocity_rate = ca.mtimes(Qm, ca.mtimes(Dm, C)) / nu               # d(states velocity)/dOmega, N x n
     force_rate = gt * ca.repmat(-times / omega, n, 1)
     vel_terms = []

@@ -11,12 +11,11 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-import sympy as sp
 
 from ..errors import ModelDefinitionError, ParameterError
 from ..params import Parameter, ParameterTable, ParameterValues, nonnegative, positive, read_toml
 from .lagrangian import LagrangianSpec
-from .models import MESH_COMMON, ModelDefinition, numeric_symbols
+from .models import ModelDefinition, numeric_symbols
 from .derive import topology_to_lagrangian
 from .topology import AxialBody, Gear, Mesh, Shaft, Topology, Torque
 
