@@ -12,6 +12,7 @@ from .errors import SolveError
 from .pipeline import Model
 from .solvers.continuation import Branch, Settings, continue_branch
 from .solvers.hb import HarmonicBalance, build_harmonic_balance, compile_harmonic_balance, from_time_series
+from .response import rest_state
 from .solvers.integrate import advance
 from .solvers.stability import hill_exponents, multipliers_from_exponents
 
@@ -125,15 +126,9 @@ def starting_guess(model: Model, hb: HarmonicBalance, omega: float, p: np.ndarra
     """HB unknowns from the steady state reached by time integration (period nu)."""
     steps = steps or max(400, 4 * hb.samples)
     maps = model.period_maps(steps)
-    x0 = np.zeros(model.casadi.n_states)
-    try:
-        static = model.static()
-        x0[: model.casadi.n_dof] = static.state / static.length_scale
-    except SolveError:
-        pass
     q = np.array(p, dtype=float)
     q[0] = omega
-    x = advance(maps, x0, q, settle)
+    x = advance(maps, rest_state(model), q, settle)
     samples = []
     for _ in range(hb.nu):
         _, X, _ = maps.trajectory(x, q)

@@ -15,6 +15,7 @@ from .errors import SolveError
 from .harmonic import FrequencyResponse, ResponseEvent, ResponsePoint, default_step
 from .pipeline import Model
 from .solvers.continuation import Branch, Settings, continue_branch
+from .response import rest_state
 from .solvers.integrate import advance
 from .solvers.shooting import Shooting, ShootingProblem, build_shooting, compile_shooting, spread_over_segments
 
@@ -71,16 +72,9 @@ def _package(model: Model, shooting: Shooting, branch: Branch, p, measures: _Orb
 
 def shooting_start(model: Model, omega: float, p: np.ndarray, steps: int, settle: int = 300) -> np.ndarray:
     """State on the steady orbit reached by time integration from the static equilibrium."""
-    maps = model.period_maps(steps)
-    x0 = np.zeros(model.casadi.n_states)
-    try:
-        static = model.static()
-        x0[: model.casadi.n_dof] = static.state / static.length_scale
-    except SolveError:
-        pass
     q = np.array(p, dtype=float)
     q[0] = omega
-    return advance(maps, x0, q, settle)
+    return advance(model.period_maps(steps), rest_state(model), q, settle)
 
 
 def shooting_response(model: Model, omega_min: float, omega_max: float, steps: int = 200, segments: int = 1,

@@ -62,13 +62,17 @@ def _start(model: Model, state) -> tuple[np.ndarray, StaticResult | None]:
         x = np.asarray(state, dtype=float)
         if x.shape != (n,):
             raise SolveError(f"initial state needs {n} values ({', '.join(model.casadi.state_names)})")
-        static = _try_static(model)
-        return x, static
+        return x, _try_static(model)
+    return rest_state(model), _try_static(model)
+
+
+def rest_state(model: Model) -> np.ndarray:
+    """Scaled state at rest in the static equilibrium (zero if the model has none)."""
     static = _try_static(model)
-    x = np.zeros(n)
+    x = np.zeros(model.casadi.n_states)
     if static is not None:
-        x[: n // 2] = static.state / static.length_scale
-    return x, static
+        x[: model.casadi.n_dof] = static.state / static.length_scale
+    return x
 
 
 def _try_static(model: Model) -> StaticResult | None:
