@@ -134,7 +134,7 @@ class SweepResult:
         return next(b for b in self.branches if b.direction == direction)
 
     def table(self, branch: SweepBranch) -> dict[str, np.ndarray]:
-        """Columns per frequency of one branch: f_hz, then max/min/rms/amplitude per coordinate (/L)."""
+        """Columns per frequency of one branch: f_hz, then max/min/mean/rms/amplitude per coordinate (/L)."""
         omega = np.array([pt.omega for pt in branch.points])
         columns = {"f_hz": omega * self.omega_h / (2 * np.pi), "omega": omega}
         for name, i in zip(self.coordinate_names, self.coordinate_index):
@@ -142,6 +142,7 @@ class SweepResult:
             mn = np.array([pt.output_min[i] for pt in branch.points]) / self.length_scale
             columns[f"{name}_max"] = mx
             columns[f"{name}_min"] = mn
+            columns[f"{name}_mean"] = np.array([pt.output_mean[i] for pt in branch.points]) / self.length_scale
             columns[f"{name}_rms"] = np.array([pt.output_rms[i] for pt in branch.points]) / self.length_scale
             columns[f"{name}_amplitude"] = (mx - mn) / 2
         return columns

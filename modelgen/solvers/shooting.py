@@ -150,9 +150,6 @@ class ShootingProblem:
     def multipliers(self, x, lam) -> np.ndarray:
         return np.linalg.eigvals(self.monodromy(x, lam))
 
-    def initial_state(self, x) -> np.ndarray:
-        return np.asarray(x, dtype=float)[: self.shooting.n_states]
-
 
 def spread_over_segments(shooting: Shooting, x0: np.ndarray, omega: float, p: np.ndarray) -> np.ndarray:
     """Unknowns of a multiple-shooting problem from one start state, by integrating segment to segment."""

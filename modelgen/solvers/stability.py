@@ -62,10 +62,6 @@ def multipliers_from_exponents(exponents: np.ndarray, base_frequency: float) -> 
     return np.exp(exponents * 2 * np.pi / base_frequency)
 
 
-def monodromy_multipliers(monodromy: np.ndarray) -> np.ndarray:
-    return np.linalg.eigvals(monodromy)
-
-
 def sort_multipliers(multipliers: np.ndarray) -> np.ndarray:
     """By modulus, largest first (ties by angle), for side-by-side comparison."""
     multipliers = np.asarray(multipliers)

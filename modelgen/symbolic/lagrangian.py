@@ -179,15 +179,6 @@ class SymbolicModel:
             forces=self.forces.applyfunc(lambda e: _tidy(expand(e))),
         )
 
-    def transformed(self, transform) -> "SymbolicModel":
-        """A model whose forces are ``transform(F)`` (same inertia and coordinates)."""
-        return SymbolicModel(
-            spec=self.spec,
-            accelerations=self.accelerations,
-            mass_matrix=self.mass_matrix,
-            forces=self.forces.applyfunc(transform),
-        )
-
 
 def derive_lagrange(spec: LagrangianSpec) -> SymbolicModel:
     """Lagrange's equations d/dt(dT/dq') - dT/dq + dV/dq + dD/dq' = Q."""
