@@ -9,7 +9,7 @@ from pathlib import Path
 
 SCRIPTS = ["fig5_frequency_response.py", "fig6_phase_diagrams.py", "fig7_helix_and_axial_stiffness.py",
            "fig8_kappa_and_backlash.py", "fig9_dynamic_factors.py", "sweep_case_I.py", "hb_jumps_vs_sweeps.py",
-           "cross_check_hb_shooting_sweep.py", "variants.py"]
+           "cross_check_hb_shooting_sweep.py", "variants.py", "calibration.py"]
 
 
 def main() -> int:
