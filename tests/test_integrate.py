@@ -126,3 +126,14 @@ def test_sweep_keeps_partial_results_when_it_diverges():
 def test_too_few_steps_rejected(duffing_model):
     with pytest.raises(SolveError):
         build_period_maps(duffing_model.casadi, 10)
+
+
+def test_period_maps_fall_back_to_the_virtual_machine_with_a_warning(monkeypatch, capsys, duffing_model):
+    import modelgen.numeric.codegen as codegen
+
+    monkeypatch.setattr(codegen, "find_compiler", lambda: None)
+    maps = compile_period_maps(build_period_maps(duffing_model.casadi, 40))
+    assert maps.backend == "vm"
+    assert "no C compiler" in capsys.readouterr().err
+    p = duffing_model.casadi.parameter_vector(1.0)
+    assert np.all(np.isfinite(maps.period(np.array([0.1, 0.0]), p)))

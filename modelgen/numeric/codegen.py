@@ -246,11 +246,20 @@ def virtual_machine(model: CasadiModel) -> LoadedModel:
     return LoadedModel(model, "vm", None, model.functions)
 
 
+NO_COMPILER = "warning: no C compiler found; using the CasADi virtual machine (slower)"
+
+
+def compiler_or_warn(warn=None) -> bool:
+    """True if a C compiler exists; otherwise say once per call site that the VM is used instead."""
+    if find_compiler() is not None:
+        return True
+    (warn or (lambda m: print(m, file=sys.stderr)))(NO_COMPILER)
+    return False
+
+
 def load_compiled(model: CasadiModel, flags: tuple[str, ...] = COMPILE_FLAGS, warn=None) -> LoadedModel:
     """Compiled functions, or the virtual machine with a warning when no compiler exists."""
-    if find_compiler() is None:
-        message = "warning: no C compiler found; using the CasADi virtual machine (slower)"
-        (warn or (lambda m: print(m, file=sys.stderr)))(message)
+    if not compiler_or_warn(warn):
         return virtual_machine(model)
     generated = generate_source(model)
     library = compile_library(generated, flags)

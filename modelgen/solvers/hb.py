@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import SolveError
 from ..numeric.casadi_model import CasadiModel
-from ..numeric.codegen import compile_source, find_compiler, generate_c, load_functions
+from ..numeric.codegen import compile_source, compiler_or_warn, generate_c, load_functions
 
 
 def fourier_matrices(H: int, N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -214,7 +214,7 @@ def default_samples(harmonics: int) -> int:
 
 
 def compile_harmonic_balance(hb: HarmonicBalance) -> HarmonicBalance:
-    if find_compiler() is None:
+    if not compiler_or_warn():
         return hb
     names = [hb.name(r) for r in ("residual", "jacobian", "jacobian_p", "hill")]
     files = generate_c(hb.c_name, [hb.functions[n] for n in names])

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import SolveError
 from ..numeric.casadi_model import CasadiModel
-from ..numeric.codegen import compile_source, find_compiler, generate_c, load_functions
+from ..numeric.codegen import compile_source, compiler_or_warn, generate_c, load_functions
 
 MIN_STEPS_PER_PERIOD = 20
 DEFAULT_BLOCK = 10
@@ -124,7 +124,7 @@ def build_period_maps(model: CasadiModel, steps_per_period: int, block: int = DE
 
 def compile_period_maps(maps: PeriodMaps) -> PeriodMaps:
     """Generate C for the period maps, compile (cached) and load them."""
-    if find_compiler() is None:
+    if not compiler_or_warn():
         return maps
     names = [maps.name(r) for r in ("period", "periods", "trajectory", "monodromy")]
     files = generate_c(maps.c_name, [maps.functions[n] for n in names])

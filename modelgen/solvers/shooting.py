@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import SolveError
 from ..numeric.casadi_model import CasadiModel
-from ..numeric.codegen import compile_source, find_compiler, generate_c, load_functions
+from ..numeric.codegen import compile_source, compiler_or_warn, generate_c, load_functions
 from .rk4 import check_steps, rk4_step
 
 
@@ -83,7 +83,7 @@ def build_shooting(model: CasadiModel, steps_per_period: int = 200, segments: in
 
 
 def compile_shooting(shooting: Shooting) -> Shooting:
-    if find_compiler() is None:
+    if not compiler_or_warn():
         return shooting
     name = f"{shooting.c_name}_segment"
     files = generate_c(shooting.c_name, [shooting.functions[name]])
