@@ -54,7 +54,7 @@ def plot_variations(responses: dict, title: str, path: Path, coordinates=("u1", 
             ax.set_ylabel(f"{name} amplitude / w")
             ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    axes[0].set_title(title + " (HB H = 10; dots: unstable; circles: folds)")
+    axes[0].set_title(title + " (HB, H = 10; dots: unstable; circles: folds)", fontsize=10)
     axes[-1].set_xlabel("mesh frequency [Hz]")
     fig.tight_layout()
     fig.savefig(path, dpi=130)

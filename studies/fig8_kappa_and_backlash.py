@@ -11,7 +11,7 @@ def main() -> None:
     kappa = {f"kappa = {k:g}": branch({"kappa": k}, fmin, fmax) for k in (0.1, 0.2, 0.3)}
     backlash = {f"w = {w * 1e3:g} mm": branch({"w": w}, fmin, fmax) for w in (0.04e-3, 0.08e-3, 0.16e-3)}
     plot_variations(kappa, "Fig. 8a: TVS coefficient", args.out / "fig8a_kappa.png")
-    plot_variations(backlash, "Fig. 8b: backlash (amplitudes over each model's own w)", args.out / "fig8b_backlash.png")
+    plot_variations(backlash, "Fig. 8b: half backlash (amplitude over each run's own w)", args.out / "fig8b_backlash.png")
     data = {"kappa_folds_hz": fold_table(kappa), "backlash_folds_hz": fold_table(backlash)}
     write_json(args.out / "fig8.json", data)
     print("fig8 folds:", data)
