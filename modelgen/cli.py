@@ -33,6 +33,20 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"modelgen: error: {message} (see '{self.prog} --help')\n")
 
 
+def _add_continuation_options(parser: argparse.ArgumentParser) -> None:
+    """Range and step options shared by the continuation commands (hb, shoot)."""
+    parser.add_argument("--fmin", type=float, metavar="HZ")
+    parser.add_argument("--fmax", type=float, metavar="HZ")
+    parser.add_argument("--omega-min", type=float, help="lower end in rad per model time unit")
+    parser.add_argument("--omega-max", type=float, help="upper end in rad per model time unit")
+    parser.add_argument("--down", action="store_true", help="start at the upper end and continue downward")
+    parser.add_argument("--ds", type=float, help="initial arclength step (default: --ds-max)")
+    parser.add_argument("--ds-max", type=float, help="largest arclength step (default: min(0.03, range/100))")
+    parser.add_argument("--max-steps", type=int, default=5000)
+    parser.add_argument("--plot", metavar="FILE.png")
+    parser.add_argument("--coordinates", help="comma-separated coordinates to plot (default: all)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="modelgen", description=__doc__.split("(")[0].strip())
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -91,10 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("hb", help="frequency response by harmonic balance and arclength continuation")
     _add_model_options(p)
-    p.add_argument("--fmin", type=float, metavar="HZ")
-    p.add_argument("--fmax", type=float, metavar="HZ")
-    p.add_argument("--omega-min", type=float, help="lower end in rad per model time unit")
-    p.add_argument("--omega-max", type=float, help="upper end in rad per model time unit")
+    _add_continuation_options(p)
     p.add_argument("--harmonics", type=int, default=10, help="number of harmonics H (default 10)")
     p.add_argument("--samples", type=int, help="AFT time samples N (default: 256, or 4H+1 rounded up to a power of two)")
     p.add_argument("--nu", type=int, default=1, help="sub-harmonic order: base frequency Omega/nu")
@@ -102,31 +113,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pmin", type=float)
     p.add_argument("--pmax", type=float)
     p.add_argument("--fm", type=float, metavar="HZ", help="fixed mesh frequency for --param")
-    p.add_argument("--down", action="store_true", help="start at the upper end and continue downward")
-    p.add_argument("--ds", type=float, help="initial arclength step (default: --ds-max)")
-    p.add_argument("--ds-max", type=float, help="largest arclength step (default: min(0.03, range/100))")
-    p.add_argument("--max-steps", type=int, default=5000)
-    p.add_argument("--plot", metavar="FILE.png")
-    p.add_argument("--coordinates", help="comma-separated coordinates to plot (default: all)")
     p.add_argument("--overlay-sweep", type=float, metavar="DF_HZ",
                    help="also run up/down sweeps at this frequency step and draw them in the plot")
 
     p = sub.add_parser("shoot", help="periodic solutions by shooting with continuation, Floquet multipliers, branch switching")
     _add_model_options(p)
-    p.add_argument("--fmin", type=float, metavar="HZ")
-    p.add_argument("--fmax", type=float, metavar="HZ")
-    p.add_argument("--omega-min", type=float, help="lower end in rad per model time unit")
-    p.add_argument("--omega-max", type=float, help="upper end in rad per model time unit")
+    _add_continuation_options(p)
     p.add_argument("--steps-per-period", type=int, default=200, help="RK4 steps per excitation period")
     p.add_argument("--segments", type=int, default=1, help="multiple-shooting segments (1: single shooting)")
     p.add_argument("--nu", type=int, default=1, help="period multiple of the traced orbit")
-    p.add_argument("--down", action="store_true", help="start at the upper end and continue downward")
     p.add_argument("--no-switch", action="store_true", help="do not follow period-doubled branches")
-    p.add_argument("--ds", type=float)
-    p.add_argument("--ds-max", type=float)
-    p.add_argument("--max-steps", type=int, default=5000)
-    p.add_argument("--plot", metavar="FILE.png")
-    p.add_argument("--coordinates", help="comma-separated coordinates to plot (default: all)")
 
     p = sub.add_parser("loadshare", help="dynamic factors and load share of every mesh, cases I and II")
     _add_model_options(p)
