@@ -174,3 +174,54 @@ def detect_jumps(direction: str, f_hz: np.ndarray, amplitude: np.ndarray, coordi
             jumps.append(Jump(direction, float(f_hz[i]), float(f_hz[i + 1]), coordinate,
                               float(amplitude[i]), float(amplitude[i + 1])))
     return jumps
+
+
+Band = tuple[float, float]
+
+
+def hysteresis_bands(f_hz: np.ndarray, first: np.ndarray, second: np.ndarray, relative: float = 0.05,
+                     floor: float = 0.01) -> tuple[Band, ...]:
+    """Frequency intervals where two sweeps over one grid settle on different motions.
+
+    This is the multi-valued band as a pair of up/down sweeps sees it (the
+    paper's criterion). A grid point counts when the two amplitudes differ by
+    more than ``relative`` times the larger of them and by more than ``floor``
+    times the largest amplitude of either sweep. Each band runs from its first
+    to its last differing grid point; the true edge lies within one step outside.
+    """
+    f_hz, first, second = (np.asarray(a, dtype=float) for a in (f_hz, first, second))
+    if not f_hz.shape == first.shape == second.shape:
+        raise ValueError("the frequencies and both amplitude arrays need the same length")
+    gap = np.abs(first - second)
+    scale = max(float(np.max(np.abs(first), initial=0.0)), float(np.max(np.abs(second), initial=0.0)))
+    differs = (gap > relative * np.maximum(np.abs(first), np.abs(second))) & (gap > floor * scale)
+    bands, start = [], None
+    for i, flag in enumerate(differs):
+        if flag and start is None:
+            start = i
+        if start is not None and (not flag or i == len(differs) - 1):
+            end = i if flag else i - 1
+            bands.append((float(f_hz[start]), float(f_hz[end])))
+            start = None
+    return tuple(bands)
+
+
+def multivalued_bands(f_along_branch: np.ndarray, fold_f: np.ndarray) -> tuple[Band, ...]:
+    """Frequency intervals that a continuation branch crosses at least three times.
+
+    ``f_along_branch`` is the frequency at successive points of the branch and
+    ``fold_f`` the located fold frequencies, which are the only places the
+    count of crossings can change; adjacent multi-valued intervals are merged.
+    """
+    f = np.asarray(f_along_branch, dtype=float)
+    edges = np.unique(np.asarray(fold_f, dtype=float))
+    bands: list[list[float]] = []
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        middle = 0.5 * (lo + hi)
+        crossings = np.count_nonzero(np.diff(np.sign(f - middle)) != 0)
+        if crossings >= 3:
+            if bands and bands[-1][1] == lo:
+                bands[-1][1] = float(hi)
+            else:
+                bands.append([float(lo), float(hi)])
+    return tuple((lo, hi) for lo, hi in bands)

@@ -389,6 +389,10 @@ def cmd_sweep(args) -> int:
                      f"amplitude/w {jump.amplitude_from:.4g} -> {jump.amplitude_to:.4g}")
     if not result.jumps:
         lines.append("no jumps detected")
+    for name, bands in data.get("multivalued_bands", {}).items():
+        if bands:
+            lines.append(f"multi-valued in {name} (up and down sweeps differ): "
+                         + ", ".join(f"{lo:.1f}-{hi:.1f} Hz" for lo, hi in bands))
     for branch in errors:
         lines.append(f"sweep {branch.direction} stopped early: {branch.error} ({len(branch.points)} points kept)")
     for key in ("out", "plot"):
@@ -470,6 +474,9 @@ def _response_lines(response, label: str, parameter: str | None = None) -> list[
                      f"{e.coordinates[first]['amplitude']:.6g}")
     if not response.events:
         lines.append("no folds or bifurcations on this branch")
+    if parameter is None and response.folds:
+        bands = response.multivalued_bands()
+        lines.append("multi-valued bands: " + (", ".join(f"{lo:.2f}-{hi:.2f} Hz" for lo, hi in bands) or "none"))
     return lines
 
 

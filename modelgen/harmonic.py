@@ -7,7 +7,7 @@ from typing import Callable
 
 import numpy as np
 
-from .analysis import coordinate_indices
+from .analysis import Band, coordinate_indices, multivalued_bands
 from .errors import SolveError
 from .pipeline import Model
 from .solvers.continuation import Branch, Settings, continue_branch
@@ -97,6 +97,12 @@ class FrequencyResponse:
     @property
     def bifurcations(self) -> tuple[ResponseEvent, ...]:
         return tuple(e for e in self.events if e.kind != "fold")
+
+    def multivalued_bands(self) -> tuple[Band, ...]:
+        """Frequency intervals [Hz] where this branch has at least three solutions (between its folds)."""
+        if self.parameter is not None:
+            raise SolveError("multi-valued bands are defined for frequency responses, not parameter continuation")
+        return multivalued_bands(np.array([pt.f_hz for pt in self.points]), np.array([e.f_hz for e in self.folds]))
 
 
 class _Measures:

@@ -159,12 +159,18 @@ def _switch(model, shooting: Shooting, problem: ShootingProblem, point, settings
     from dataclasses import replace
 
     # The period-2 branch ends where it meets a period-1 branch again (a branch point of the doubled problem).
-    child_settings = replace(settings, stop_at=("branch-point",))
+    # A small first step: a full step along the unit Floquet vector can overshoot a small-amplitude orbit and
+    # converge far along the new branch, leaving its start near the bifurcation untraced.
+    child_settings = replace(settings, ds=max(settings.ds / 20, settings.ds_min), stop_at=("branch-point",))
     branch = continue_branch(child_problem, x0, point.lam, child_settings, 1, child_problem.multipliers, progress,
                              start_tangent=tangent)
     if len(branch.points) < 3:
         return None
-    # The start is the period-1 orbit itself; drop it so the branch holds period-2 points only.
-    branch = Branch(branch.points[1:], tuple(e for e in branch.events if e.after_index > 0), branch.status,
-                    branch.message)
+    # The start is the period-1 orbit itself; drop it so the branch holds period-2 points only. The PD is a
+    # pitchfork of the doubled problem whose tip turns in lam: that turn is the bifurcation, not a fold, and the
+    # sign flips of the tiny lam component there are dropped until the branch leaves a small window around it.
+    window = 1e-3 * (1 + abs(point.lam))
+    leaves = next((i for i, pt in enumerate(branch.points) if abs(pt.lam - point.lam) > window), len(branch.points))
+    events = tuple(e for e in branch.events if e.after_index > 0 and not (e.kind == "fold" and e.after_index < leaves))
+    branch = Branch(branch.points[1:], events, branch.status, branch.message)
     return doubled, child_problem, branch

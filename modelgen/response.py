@@ -12,7 +12,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .analysis import DYNAMIC_FACTOR_DEFINITION, Jump, ResponseSummary, coordinate_indices, detect_jumps, summarize
+from .analysis import (DYNAMIC_FACTOR_DEFINITION, Band, Jump, ResponseSummary, coordinate_indices, detect_jumps,
+                       hysteresis_bands, summarize)
 from .errors import SolveError
 from .linear import StaticResult
 from .pipeline import Model
@@ -131,7 +132,28 @@ class SweepResult:
     jumps: tuple[Jump, ...]
 
     def branch(self, direction: str) -> SweepBranch:
-        return next(b for b in self.branches if b.direction == direction)
+        for b in self.branches:
+            if b.direction == direction:
+                return b
+        raise SolveError(f"this sweep has no '{direction}' branch (have {', '.join(b.direction for b in self.branches)})")
+
+    def bands(self, coordinate: str, relative: float = 0.05) -> tuple[Band, ...]:
+        """Multi-valued bands of one coordinate: where the up and down sweeps differ (see hysteresis_bands)."""
+        if coordinate not in self.coordinate_names:
+            raise SolveError(f"unknown coordinate '{coordinate}' (have {', '.join(self.coordinate_names)})")
+        up, down = (self.table(self.branch(d)) for d in ("up", "down"))
+        key = f"{coordinate}_amplitude"
+        # a sweep that stopped early is compared where both directions have points
+        _, i_up, i_down = np.intersect1d(np.round(up["f_hz"], 6), np.round(down["f_hz"], 6), return_indices=True)
+        return hysteresis_bands(up["f_hz"][i_up], up[key][i_up], down[key][i_down], relative)
+
+    def state_at(self, direction: str, f_hz: float) -> np.ndarray:
+        """State at the end of the recorded periods at the grid frequency nearest f_hz on one branch."""
+        branch = self.branch(direction)
+        f = np.array([pt.omega for pt in branch.points]) * self.omega_h / (2 * np.pi)
+        if not len(f):
+            raise SolveError(f"the {direction} sweep has no points")
+        return np.array(branch.points[int(np.argmin(np.abs(f - f_hz)))].poincare[-1])
 
     def table(self, branch: SweepBranch) -> dict[str, np.ndarray]:
         """Columns per frequency of one branch: f_hz, then max/min/mean/rms/amplitude per coordinate (/L)."""

@@ -62,7 +62,15 @@ def sweep_data(result) -> dict:
         "coordinates_unit": "dimensionless: divided by the length scale L (half backlash of the first mesh)",
         "branches": branches,
         "jumps": [asdict(j) for j in result.jumps],
+        "multivalued_bands": _sweep_bands(result),
     }
+
+
+def _sweep_bands(result) -> dict[str, list[list[float]]]:
+    directions = {b.direction for b in result.branches}
+    if directions != {"up", "down"}:
+        return {}
+    return {name: [list(b) for b in result.bands(name)] for name in result.coordinate_names}
 
 
 def write_sweep(result, path: str | Path) -> Path:
@@ -127,5 +135,6 @@ def response_data(response) -> dict:
         "status": response.status, "message": response.message,
         "branch": branch,
         "folds": [_event_data(e, first) for e in response.folds],
+        "multivalued_bands_hz": [list(b) for b in response.multivalued_bands()] if not response.parameter else None,
         "bifurcations": [_event_data(e, first) for e in response.bifurcations],
     }

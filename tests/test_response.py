@@ -71,6 +71,24 @@ def test_sweep_both_directions_find_the_duffing_hysteresis():
     assert down_jump.f_to_hz < up_jump.f_from_hz              # the hysteresis loop has width
 
 
+def test_sweep_band_lies_between_the_hb_folds():
+    """Hardening Duffing: the band where up and down sweeps differ is the HB branch's multi-valued band."""
+    from modelgen.harmonic import frequency_response
+
+    model = load_model("duffing", {"gamma": 0.3, "zeta": 0.05, "F": 0.3})
+    omega = np.linspace(0.8, 2.0, 61)
+    result = sweep_frequencies(model, omega / (2 * np.pi), "both", IntegrationSettings(200, 2, 100))
+    (sweep_band,) = result.bands("x")
+    hb = frequency_response(model, 0.8, 2.0, harmonics=5, samples=32)
+    (hb_band,) = hb.multivalued_bands()
+    to_hz = 1 / (2 * np.pi)
+    step = (omega[1] - omega[0]) * to_hz
+    assert hb_band[0] - 1e-9 <= sweep_band[0] <= hb_band[0] + step + 1e-9   # down sweep jumps at the lower fold
+    assert hb_band[1] - 2 * step <= sweep_band[1] <= hb_band[1] + 1e-9     # up sweep falls near the upper fold
+    with pytest.raises(SolveError, match="no 'up' branch"):
+        sweep_frequencies(model, omega[:5] / (2 * np.pi), "down", QUICK).bands("x")
+
+
 @pytest.mark.parametrize("args", [
     dict(fmin=100, fmax=50, df=1), dict(fmin=-1, fmax=50, df=1), dict(fmin=10, fmax=50, df=0),
     dict(fmin=10, fmax=50, n=1),
@@ -115,6 +133,11 @@ def test_cli_sweep_writes_files_and_jumps_key(capsys, tmp_path):
     assert code == 0
     data = json.loads(out)
     assert "jumps" in data and set(data["branches"]) == {"up", "down"}
+    # the JSON bands are where the two branches in the same file differ
+    up, down = data["branches"]["up"], data["branches"]["down"]
+    differs = [f for f, a, b in zip(up["f_hz"], up["x_amplitude"], down["x_amplitude"][::-1]) if abs(a - b) > 0.1]
+    (band,) = data["multivalued_bands"]["x"]
+    assert differs and band[0] <= min(differs) and max(differs) <= band[1]
     rows = out_csv.read_text().splitlines()
     assert rows[0].startswith("direction,f_hz") and len(rows) == 1 + 2 * 12
 

@@ -95,3 +95,18 @@ def test_period_doubling_cascade_with_branch_switching():
 def test_bad_shooting_settings(args):
     with pytest.raises(SolveError):
         check_shooting(*args)
+
+
+def test_switched_branch_starts_at_its_period_doubling():
+    """The period-2 branch is traced from its PD onwards, even with a large continuation step.
+
+    A full step along the unit Floquet vector used to land far along the new branch (0.008 in Omega and
+    4 % in amplitude from the PD at ds_max = 0.1), skipping the period-4 doubling next to the PD.
+    """
+    model = load_model("clearance-oscillator", {"zeta": 0.05, "Fm": 0.2, "Fa": 0.6, "kappa": 0.0})
+    parent, child = shooting_response(model, 0.7, 1.3, steps=300, ds_max=0.1, max_switches=1)
+    pd = next(e for e in parent.events if e.kind == "period-doubling")
+    first = child.points[0]
+    assert abs(first.omega - pd.omega) < 1e-3
+    assert first.coordinates["x"]["amplitude"] == pytest.approx(pd.coordinates["x"]["amplitude"], rel=0.01)
+    assert not any(abs(e.omega - pd.omega) < 1e-3 for e in child.folds)  # the pitchfork tip is not a fold
