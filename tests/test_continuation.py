@@ -59,6 +59,24 @@ def test_turning_points_are_passed_and_located():
         assert abs(fold.point.x[0]) < 1e-4
 
 
+class CubicS:
+    """lam = x^3 - 3 x: an S with folds at x = +-1, lam = -+2."""
+
+    def residual(self, x, lam):
+        return np.array([x[0] ** 3 - 3 * x[0] - lam])
+
+    def jacobian(self, x, lam):
+        return self.residual(x, lam), np.array([[3 * x[0] ** 2 - 3]]), np.array([-1.0])
+
+
+def test_folds_of_an_s_are_located_with_long_steps():
+    settings = Settings(-30, 30, ds=2.0, ds_max=2.0, max_steps=400)
+    branch = continue_branch(CubicS(), np.array([-3.0]), -18.0, settings)
+    folds = sorted(e.point.lam for e in branch.events if e.kind == "fold")
+    assert folds == pytest.approx([-2.0, 2.0], abs=1e-8)
+    assert min(abs(pt.x[0]) for pt in branch.points) < 1.0  # the middle (unstable) part was traced, not skipped
+
+
 class Broken:
     """A residual with no solution beyond lam = 0.5: continuation must stall there and keep what it had."""
 

@@ -137,3 +137,21 @@ def test_jacobians_match_finite_differences(seed_case_1):
     assert np.max(np.abs(JX - fd)) < 1e-6 * np.max(np.abs(JX))
     fd_w = (hb.residual(X, 1.3 + eps, p) - hb.residual(X, 1.3 - eps, p)) / (2 * eps)
     assert np.max(np.abs(Jw - fd_w)) < 1e-6 * np.max(np.abs(Jw))
+
+
+def test_seed_hb_band_matches_the_sweeps_over_the_whole_range():
+    """Case I, zeta 0.04, square-wave stiffness, k_z = 2e9 N/m (the axial mode sits inside the band).
+
+    Over 300-3300 Hz with the default step the continuation used to step over this band's folds onto the
+    upper branch (no fold found); the band must equal the one where up and down sweeps differ (5 Hz grid).
+    """
+    from modelgen.response import IntegrationSettings, frequency_grid, omega_from_hz, sweep_frequencies
+
+    model = load_model("double-mesh-helical", {"case": "I", "zeta": 0.04, "stiffness": "square", "n_fourier": 1,
+                                               "k_axial": 2e9})
+    response = frequency_response(model, omega_from_hz(model, 300), omega_from_hz(model, 3300))
+    (hb_band,) = response.multivalued_bands()
+    sweep = sweep_frequencies(model, frequency_grid(1000, 1500, df=5), "both", IntegrationSettings(200, 4, 200))
+    (sweep_band,) = sweep.bands("u1")
+    assert hb_band[0] - 1e-9 <= sweep_band[0] <= hb_band[0] + 5 + 1e-9
+    assert hb_band[1] - 5 - 1e-9 <= sweep_band[1] <= hb_band[1] + 1e-9

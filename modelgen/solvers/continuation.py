@@ -48,6 +48,8 @@ class Settings:
     target_iterations: int = 3
     lam_scale: float = 1.0
     locate_tol: float = 1e-10
+    max_correction: float = 1.0  # a corrector that moves further than this times ds from the predictor ...
+    min_tangent_cos: float = 0.9  # ... or a tangent that turns by more than acos(this) rejects the step
     stop_at: tuple[str, ...] = ()  # event kinds that end the branch (e.g. meeting another branch)
     close_loops: bool = True  # stop when the branch returns to its first point (an isola)
 
@@ -186,15 +188,21 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
         while ds >= settings.ds_min:
             result = c.correct(u + ds * t, t)
             if result is not None:
-                break
+                u_new, iterations = result
+                t_new = c.tangent(u_new, t)
+                # Branch jumping: Newton converged far from the predictor, or the branch turned sharply within
+                # one step (a fold stepped over onto the other side). Halve the step until neither happens.
+                if ds < 16 * settings.ds_min or (
+                        np.linalg.norm(u_new - u - ds * t) <= settings.max_correction * ds
+                        and abs(float(np.dot(t, t_new))) >= settings.min_tangent_cos):
+                    break
+                result = None
             ds /= 2
         if result is None:
             x_last, lam_last = c.split(u)
             status = "stalled"
             message = f"step size fell below {settings.ds_min:g} at lam = {lam_last:.8g} (Newton failed)"
             break
-        u_new, iterations = result
-        t_new = c.tangent(u_new, t)
         new_point = _point(c, u_new, t_new, iterations, monitor)
         new_events = _events(c, points[-1], new_point, u, t, u_new, ds, len(points) - 1, monitor)
         events += new_events
