@@ -12,19 +12,32 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from modelgen import load_model  # noqa: E402
+from modelgen.params import load_parameter_file, parse_assignments  # noqa: E402
 from modelgen.harmonic import frequency_response  # noqa: E402
-from modelgen.response import omega_from_hz  # noqa: E402
+from modelgen.response import IntegrationSettings, frequency_grid, omega_from_hz, sweep_frequencies  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "output"
+# Damping ratio and stiffness model fitted by calibration.py (studies/README.md, "Calibration"); the figure
+# scripts start from them. The same file works on the command line: modelgen ... --params studies/calibrated.toml
+CALIBRATED = load_parameter_file(Path(__file__).resolve().parent / "calibrated.toml")
 
 
-def arguments(description: str) -> argparse.Namespace:
+def arguments(description: str, calibrated: bool = True, extra=None) -> argparse.Namespace:
+    """Command line of a study: --quick, --out, and --set NAME=VALUE on top of the calibrated parameters.
+
+    ``extra(parser)`` adds a script's own options.
+    """
     parser = argparse.ArgumentParser(description=description)
+    if extra is not None:
+        extra(parser)
     parser.add_argument("--quick", action="store_true", help="narrower ranges and coarser steps")
     parser.add_argument("--out", default=str(OUT))
+    parser.add_argument("--set", dest="assignments", action="append", default=[], metavar="NAME=VALUE",
+                        help="change a parameter of the seed model (repeatable)")
     args = parser.parse_args()
     args.out = Path(args.out)
     args.out.mkdir(parents=True, exist_ok=True)
+    args.overrides = {**(CALIBRATED if calibrated else {}), **parse_assignments(args.assignments)}
     return args
 
 
@@ -36,6 +49,12 @@ def branch(overrides: dict, fmin: float, fmax: float):
     """HB frequency response (H = 10, N = 256) of the seed model with some parameters changed."""
     model = load_model("double-mesh-helical", overrides)
     return frequency_response(model, omega_from_hz(model, fmin), omega_from_hz(model, fmax))
+
+
+def down_sweep_state(model, f_hz: float, f_start: float = 1500.0):
+    """State on the branch a down sweep (5 Hz steps from f_start) reaches at f_hz: the paper's large-amplitude branch."""
+    sweep = sweep_frequencies(model, frequency_grid(f_hz, f_start, df=5.0), "down", IntegrationSettings(200, 2, 200))
+    return sweep.state_at("down", f_hz)
 
 
 def plot_variations(responses: dict, title: str, path: Path, coordinates=("u1", "u3", "z1")) -> None:
@@ -63,6 +82,11 @@ def plot_variations(responses: dict, title: str, path: Path, coordinates=("u1", 
 
 def fold_table(responses: dict) -> dict:
     return {label: sorted(round(e.f_hz, 2) for e in r.folds) for label, r in responses.items()}
+
+
+def band_table(responses: dict) -> dict:
+    """Multi-valued bands [Hz] of each branch (between its folds)."""
+    return {label: [[round(lo, 1), round(hi, 1)] for lo, hi in r.multivalued_bands()] for label, r in responses.items()}
 
 
 def write_json(path: Path, data) -> None:

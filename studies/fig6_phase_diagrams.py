@@ -1,28 +1,27 @@
-"""Fig. 6: phase diagrams at 550 Hz and 1155 Hz (case I), from the static start and, at 1155 Hz, from the upper branch.
+"""Fig. 6: phase diagrams at 550 Hz and 1155 Hz (case I).
 
-The paper's 1155 Hz lies in its multi-valued band; with our defaults the band is 1384-1436 Hz, so the
-second row starts on the large-amplitude branch found by a down sweep to show the separated motion too.
+550 Hz lies in the linear region, 1155 Hz in the paper's multi-valued band: there the motion is shown
+both from the static start and on the branch a down sweep arrives on (the paper's Fig. 6b).
 """
 
 from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
-from common import arguments, write_json
+from common import arguments, down_sweep_state, write_json
 
 from modelgen import load_model
-from modelgen.response import IntegrationSettings, frequency_grid, simulate, sweep_frequencies
+from modelgen.response import IntegrationSettings, simulate
 
 
 def main() -> None:
     args = arguments(__doc__.splitlines()[0])
-    model = load_model("double-mesh-helical", {"case": "I"})
+    model = load_model("double-mesh-helical", {**args.overrides, "case": "I"})
     settings = IntegrationSettings(300, 5, 400)
-    runs = {"550 Hz": simulate(model, 550.0, settings=settings), "1155 Hz": simulate(model, 1155.0, settings=settings)}
-    # Upper branch: sweep down from 1500 Hz to 1390 Hz and start from its last state.
-    down = sweep_frequencies(model, frequency_grid(1390, 1500, df=10), "down", IntegrationSettings(200, 2, 200))
-    upper_state = down.branches[0].points[-1].poincare[-1]
-    runs["1390 Hz, upper branch"] = simulate(model, 1390.0, settings=settings, state=upper_state)
+    runs = {"550 Hz": simulate(model, 550.0, settings=settings),
+            "1155 Hz, static start": simulate(model, 1155.0, settings=settings),
+            "1155 Hz, after a down sweep": simulate(model, 1155.0, settings=settings,
+                                                    state=down_sweep_state(model, 1155.0))}
     names = [o.name for o in model.casadi.outputs]
     fig, axes = plt.subplots(len(runs), 3, figsize=(13, 3.4 * len(runs)))
     summary = {}
@@ -38,12 +37,18 @@ def main() -> None:
             ax.legend(fontsize=8)
         summary[label] = {"regimes": {m.name: m.regime for m in result.summary.meshes},
                           "dynamic_factor_max": {m.name: m.dynamic_factor_max for m in result.summary.meshes},
+                          "periodicity": result.summary.periodicity,
+                          "u3_amplitude": float(np.ptp(Y[:, names.index("u3")]) / (2 * L)),
+                          "z1_changes_sign": bool(np.ptp(np.sign(Y[:, names.index("z1")])) > 0),
                           "z1_z2_correlation": float(np.corrcoef(Y[:, names.index("z1")], Y[:, names.index("z2")])[0, 1])}
+    fig.suptitle(f"Fig. 6: phase diagrams, case I ({model.name}; {args.overrides or 'defaults'})", fontsize=10)
     fig.tight_layout()
     fig.savefig(args.out / "fig6_phase_diagrams.png", dpi=130)
     write_json(args.out / "fig6_phase_diagrams.json", summary)
     for label, s in summary.items():
-        print(f"fig6 {label}: {s['regimes']}, DF {s['dynamic_factor_max']}, corr(z1, z2) = {s['z1_z2_correlation']:.3f}")
+        print(f"fig6 {label}: {s['regimes']}, DF {s['dynamic_factor_max']}, {s['periodicity']}, "
+              f"u3 amplitude/w {s['u3_amplitude']:.3g}, z1 changes sign: {s['z1_changes_sign']}, "
+              f"corr(z1, z2) = {s['z1_z2_correlation']:.3f}")
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ def main() -> int:
         start = time.perf_counter()
         print(f"[{number}/{len(SCRIPTS)}] {script}", flush=True)
         command = [sys.executable, str(here / script)]
-        if quick and script.startswith("fig"):
+        if quick and (script.startswith("fig") or script in ("variants.py", "calibration.py")):
             command.append("--quick")
         if subprocess.run(command).returncode != 0:
             failed.append(script)

@@ -22,7 +22,7 @@ def main() -> None:
     fig, ax = plt.subplots(figsize=(9, 3.6))
     data = {}
     for name in ("double-mesh-helical", "helical-pair", "spur-pair"):
-        model = load_model(name)
+        model = load_model(name, args.overrides)
         mean, linear = virtual_machine(model.mean_casadi), virtual_machine(model.linear_casadi)
         p = mean.model.parameter_vector(0.0)
         static = static_equilibrium(mean, linear, p)
@@ -36,9 +36,10 @@ def main() -> None:
         data[name] = {"static_mesh_force_n": list(static.mesh_force_n),
                       "frequencies_hz": [round(float(x), 2) for x in modes.frequencies_hz],
                       "folds_hz": sorted(round(e.f_hz, 2) for e in response.folds),
+                      "multivalued_bands_hz": [[round(lo, 1), round(hi, 1)] for lo, hi in response.multivalued_bands()],
                       "bifurcations": [(e.kind, round(e.f_hz, 2)) for e in response.bifurcations]}
         print(f"{name}: static {data[name]['static_mesh_force_n']}, modes {data[name]['frequencies_hz']}, "
-              f"folds {data[name]['folds_hz']}, other {data[name]['bifurcations']}")
+              f"bands {data[name]['multivalued_bands_hz']}, other {data[name]['bifurcations']}")
     ax.set_xlabel("mesh frequency [Hz]")
     ax.set_ylabel("u1 amplitude / w")
     ax.set_title("mesh 1 response: double-mesh train against single pairs (HB H = 10; circles: folds)")
