@@ -195,15 +195,9 @@ def hysteresis_bands(f_hz: np.ndarray, first: np.ndarray, second: np.ndarray, re
     gap = np.abs(first - second)
     scale = max(float(np.max(np.abs(first), initial=0.0)), float(np.max(np.abs(second), initial=0.0)))
     differs = (gap > relative * np.maximum(np.abs(first), np.abs(second))) & (gap > floor * scale)
-    bands, start = [], None
-    for i, flag in enumerate(differs):
-        if flag and start is None:
-            start = i
-        if start is not None and (not flag or i == len(differs) - 1):
-            end = i if flag else i - 1
-            bands.append((float(f_hz[start]), float(f_hz[end])))
-            start = None
-    return tuple(bands)
+    # runs of True: rising and falling edges of the padded mask
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], differs.astype(int), [0]])))
+    return tuple((float(f_hz[a]), float(f_hz[b - 1])) for a, b in zip(edges[::2], edges[1::2]))
 
 
 def multivalued_bands(f_along_branch: np.ndarray, fold_f: np.ndarray) -> tuple[Band, ...]:

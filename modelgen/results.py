@@ -135,6 +135,6 @@ def response_data(response) -> dict:
         "status": response.status, "message": response.message,
         "branch": branch,
         "folds": [_event_data(e, first) for e in response.folds],
-        "multivalued_bands_hz": [list(b) for b in response.multivalued_bands()] if not response.parameter else None,
+        "multivalued_bands_hz": [list(b) for b in response.multivalued_bands()] if response.parameter is None else None,
         "bifurcations": [_event_data(e, first) for e in response.bifurcations],
     }

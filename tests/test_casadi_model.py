@@ -16,10 +16,10 @@ import math
 
 import numpy as np
 import pytest
-import sympy as sp
 
 from modelgen.pipeline import load_model
-from modelgen.symbolic.functions import NUMPY_MODULE
+
+from oracles import sympy_accelerations
 
 MODELS = ["seed_case_1", "seed_case_2", "seed_variant", "duffing", "clearance"]
 SEED = ["seed_case_1", "seed_case_2", "seed_variant"]
@@ -39,32 +39,6 @@ def closed_form_scales(name: str, prm: dict) -> tuple[float, float]:
     if name in SEED:
         return math.sqrt(prm["k_mesh"] * prm["r1"] ** 2 / (2 * prm["J_a1"])), prm["w"]
     return 1.0, 1.0
-
-
-def sympy_accelerations(model):
-    """Reduced accelerations straight from SymPy, every named coefficient written out."""
-    spec, reduced = model.spec, model.reduced
-    definitions = dict(spec.definitions)
-    exprs = []
-    for expr in reduced.accelerations:
-        for _ in range(10):
-            expanded = sp.sympify(expr).xreplace(definitions)
-            if expanded == expr:
-                break
-            expr = expanded
-        exprs.append(expr)
-    args = (spec.time, spec.omega, *reduced.states, *reduced.rates, *spec.parameters)
-    leftover = set().union(*(e.free_symbols for e in exprs)) - set(args)
-    assert not leftover, f"unsubstituted symbols {leftover}"
-    assert not any(e.atoms(sp.core.function.AppliedUndef) for e in exprs)
-    f = sp.lambdify(args, exprs, modules=[NUMPY_MODULE, "numpy"])
-    n = len(reduced.states)
-
-    def evaluate(t, x, p):
-        accel = np.array([float(a) for a in f(t, p[0], *x, *p[1:])])
-        return np.concatenate([x[n:], accel])
-
-    return evaluate
 
 
 class SeedByHand:

@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import sympy as sp
 
 from modelgen.errors import BuildError
 from modelgen.numeric import codegen
@@ -32,7 +31,8 @@ from modelgen.numeric.codegen import (
     generate_source,
     load_compiled,
 )
-from modelgen.symbolic.functions import NUMPY_MODULE
+
+from oracles import sympy_accelerations
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -293,25 +293,9 @@ def test_cc_environment_variable_is_preferred(monkeypatch, tmp_path):
 
 
 def _sympy_si_rhs(model):
-    spec, reduced = model.spec, model.reduced
-    definitions = dict(spec.definitions)
-    exprs = []
-    for expr in reduced.accelerations:
-        for _ in range(10):
-            expanded = sp.sympify(expr).xreplace(definitions)
-            if expanded == expr:
-                break
-            expr = expanded
-        exprs.append(expr)
-    args = (spec.time, spec.omega, *reduced.states, *reduced.rates, *spec.parameters)
-    f = sp.lambdify(args, exprs, modules=[NUMPY_MODULE, "numpy"])
-    values = [spec.parameter_values[s.name] for s in spec.parameters]
-    n = len(reduced.states)
-
-    def rhs(t, x, omega):
-        return np.concatenate([x[n:], np.array([float(a) for a in f(t, omega, *x, *values)])])
-
-    return rhs
+    evaluate = sympy_accelerations(model)
+    values = [model.spec.parameter_values[s.name] for s in model.spec.parameters]
+    return lambda t, x, omega: evaluate(t, x, [omega, *values])
 
 
 @pytest.mark.skipif(shutil.which("make") is None or shutil.which("gcc") is None, reason="needs make and gcc")
