@@ -22,15 +22,17 @@ OUT = Path(__file__).resolve().parent / "output"
 CALIBRATED = load_parameter_file(Path(__file__).resolve().parent / "calibrated.toml")
 
 
-def arguments(description: str, calibrated: bool = True, extra=None) -> argparse.Namespace:
+def arguments(description: str, calibrated: bool = True, extra=None, quick: bool = True) -> argparse.Namespace:
     """Command line of a study: --quick, --out, and --set NAME=VALUE on top of the calibrated parameters.
 
-    ``extra(parser)`` adds a script's own options.
+    ``extra(parser)`` adds a script's own options; ``calibrated=False`` starts from the model defaults and
+    ``quick=False`` leaves out --quick for a script without a quick mode.
     """
     parser = argparse.ArgumentParser(description=description)
     if extra is not None:
         extra(parser)
-    parser.add_argument("--quick", action="store_true", help="narrower ranges and coarser steps")
+    if quick:
+        parser.add_argument("--quick", action="store_true", help="narrower ranges and coarser steps")
     parser.add_argument("--out", default=str(OUT))
     parser.add_argument("--set", dest="assignments", action="append", default=[], metavar="NAME=VALUE",
                         help="change a parameter of the seed model (repeatable)")
@@ -52,7 +54,7 @@ def branch(overrides: dict, fmin: float, fmax: float):
 
 
 def down_sweep_state(model, f_hz: float, f_start: float = 1500.0):
-    """State on the branch a down sweep (5 Hz steps from f_start) reaches at f_hz: the paper's large-amplitude branch."""
+    """State on the branch a down sweep (5 Hz steps from f_start) reaches at f_hz (the large-amplitude branch)."""
     sweep = sweep_frequencies(model, frequency_grid(f_hz, f_start, df=5.0), "down", IntegrationSettings(200, 2, 200))
     return sweep.state_at("down", f_hz)
 

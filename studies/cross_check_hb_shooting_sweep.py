@@ -11,11 +11,11 @@ studies/output/cross_check.png and .json.
 
 from __future__ import annotations
 
-import argparse
 import json
-from pathlib import Path
 
 import numpy as np
+
+from common import arguments
 
 from modelgen import load_model
 from modelgen.harmonic import frequency_response
@@ -25,12 +25,10 @@ from modelgen.response import IntegrationSettings, frequency_grid, omega_from_hz
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--df", type=float, default=2.0)
-    parser.add_argument("--out", default="studies/output")
-    args = parser.parse_args()
-    out = Path(args.out)
-    model = load_model("double-mesh-helical", {"case": "I"})
+    args = arguments(__doc__.splitlines()[0], calibrated=False, quick=False,
+                     extra=lambda parser: parser.add_argument("--df", type=float, default=2.0))
+    out = args.out
+    model = load_model("double-mesh-helical", {**args.overrides, "case": "I"})
     lo, hi = omega_from_hz(model, 1300), omega_from_hz(model, 1500)
     hb = frequency_response(model, lo, hi, harmonics=10, samples=256)
     shot = shooting_response(model, lo, hi, steps=200, switch=False)[0]
@@ -41,7 +39,12 @@ def main() -> None:
     f_sh = sorted(e.f_hz for e in shot.folds)
     print(f"folds HB (H=10, N=256): {', '.join(f'{f:.3f}' for f in f_hb)} Hz")
     print(f"folds shooting (200 steps): {', '.join(f'{f:.3f}' for f in f_sh)} Hz")
-    differences = [abs(a - b) / b for a, b in zip(f_hb, f_sh)] if len(f_hb) == len(f_sh) else []
+    # jump points: the edges of the multi-valued bands (a cluster of folds at one grazing point is one edge)
+    edges_hb = [f for band in hb.multivalued_bands() for f in band]
+    edges_sh = [f for band in shot.multivalued_bands() for f in band]
+    print(f"band edges HB: {', '.join(f'{f:.3f}' for f in edges_hb)} Hz; shooting: "
+          f"{', '.join(f'{f:.3f}' for f in edges_sh)} Hz")
+    differences = [abs(a - b) / b for a, b in zip(edges_hb, edges_sh)] if len(edges_hb) == len(edges_sh) else []
     print("relative differences: " + ", ".join(f"{100 * d:.4f} %" for d in differences))
     # Stability: compare the two methods at the shooting points, on the HB point of the same branch part.
     agree = total = 0
@@ -60,7 +63,8 @@ def main() -> None:
     for jump in sweep.jumps:
         if jump.coordinate == "u1":
             print(f"sweep {jump.direction:>4}: jump between {jump.f_from_hz:.1f} and {jump.f_to_hz:.1f} Hz")
-    data = {"folds_hb_hz": f_hb, "folds_shooting_hz": f_sh, "relative_differences": differences,
+    data = {"folds_hb_hz": f_hb, "folds_shooting_hz": f_sh, "band_edges_hb_hz": edges_hb,
+            "band_edges_shooting_hz": edges_sh, "relative_differences": differences,
             "stability_agreement": [agree, total],
             "jumps": [vars(j) for j in sweep.jumps if j.coordinate == "u1"]}
     (out / "cross_check.json").write_text(json.dumps(data, indent=2))

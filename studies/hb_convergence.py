@@ -11,10 +11,10 @@ studies/output/hb_convergence.json. The defaults of `modelgen hb` come from it.
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
-from pathlib import Path
+
+from common import arguments
 
 from modelgen import load_model
 from modelgen.harmonic import frequency_response
@@ -22,17 +22,14 @@ from modelgen.response import omega_from_hz
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--out", default="studies/output")
-    args = parser.parse_args()
-    model = load_model("double-mesh-helical", {"case": "I"})
+    args = arguments(__doc__.splitlines()[0], calibrated=False)
+    model = load_model("double-mesh-helical", {**args.overrides, "case": "I"})
     lo, hi = omega_from_hz(model, 1300), omega_from_hz(model, 1500)
     grid = [(5, 128), (10, 64), (10, 128), (10, 256), (10, 512), (20, 256), (20, 512)]
     if args.quick:
         grid = [(10, 128), (10, 256)]
     rows = []
-    print(f"{'H':>3} {'N':>5} {'status':>10} {'fold 1 [Hz]':>12} {'fold 2 [Hz]':>12} {'points':>7} {'time [s]':>9}")
+    print(f"{'H':>3} {'N':>5} {'status':>10} {'lower [Hz]':>12} {'upper [Hz]':>12} {'points':>7} {'time [s]':>9}")
     for H, N in grid:
         start = time.perf_counter()
         response = frequency_response(model, lo, hi, harmonics=H, samples=N)
@@ -40,11 +37,12 @@ def main() -> None:
         folds = sorted(e.f_hz for e in response.folds)
         rows.append({"H": H, "N": N, "status": response.status, "message": response.message,
                      "folds_hz": folds, "points": len(response.points), "seconds": elapsed})
-        shown = [f"{f:12.3f}" for f in folds[:2]] + [f"{'-':>12}"] * (2 - len(folds[:2]))
+        bands = response.multivalued_bands()  # its edges are the jump points, fold clusters merged
+        edges = [bands[0][0], bands[-1][1]] if bands else []
+        rows[-1]["band_edges_hz"] = edges
+        shown = [f"{f:12.3f}" for f in edges] + [f"{'-':>12}"] * (2 - len(edges))
         print(f"{H:>3} {N:>5} {response.status:>10} {' '.join(shown)} {len(response.points):>7} {elapsed:9.1f}")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "hb_convergence.json").write_text(json.dumps(rows, indent=2))
+    (args.out / "hb_convergence.json").write_text(json.dumps(rows, indent=2))
 
 
 if __name__ == "__main__":

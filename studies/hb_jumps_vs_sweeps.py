@@ -10,9 +10,9 @@ studies/output/hb_jumps_vs_sweeps.png and .json and prints the comparison.
 
 from __future__ import annotations
 
-import argparse
 import json
-from pathlib import Path
+
+from common import arguments
 
 from modelgen import load_model
 from modelgen.harmonic import frequency_response
@@ -22,14 +22,14 @@ from modelgen.results import response_data, sweep_data
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--df", type=float, default=2.0)
-    parser.add_argument("--harmonics", type=int, default=10)
-    parser.add_argument("--samples", type=int, default=256)
-    parser.add_argument("--out", default="studies/output")
-    args = parser.parse_args()
-    out = Path(args.out)
-    model = load_model("double-mesh-helical", {"case": "I", "zeta": 0.05, "stiffness": "sine"})
+    def options(parser):
+        parser.add_argument("--df", type=float, default=2.0)
+        parser.add_argument("--harmonics", type=int, default=10)
+        parser.add_argument("--samples", type=int, default=256)
+
+    args = arguments(__doc__.splitlines()[0], calibrated=False, extra=options, quick=False)
+    out = args.out
+    model = load_model("double-mesh-helical", {**args.overrides, "case": "I"})
     response = frequency_response(model, omega_from_hz(model, 1300), omega_from_hz(model, 1500),
                                   harmonics=args.harmonics, samples=args.samples)
     sweep = sweep_frequencies(model, frequency_grid(1300, 1500, df=args.df), "both", IntegrationSettings(300, 10, 200))

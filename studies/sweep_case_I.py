@@ -8,8 +8,7 @@ public API: modelgen.load_model, modelgen.response.sweep_frequencies.
 
 from __future__ import annotations
 
-import argparse
-from pathlib import Path
+from common import arguments
 
 from modelgen import load_model
 from modelgen.plots import plot_sweep
@@ -19,12 +18,10 @@ from modelgen.results import write_sweep
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--df", type=float, default=10.0)
-    parser.add_argument("--out", default="studies/output")
-    args = parser.parse_args()
-    out = Path(args.out)
-    model = load_model("double-mesh-helical", {"case": "I"})
+    args = arguments(__doc__.splitlines()[0], calibrated=False, quick=False,
+                     extra=lambda parser: parser.add_argument("--df", type=float, default=10.0))
+    out = args.out
+    model = load_model("double-mesh-helical", {**args.overrides, "case": "I"})
     grid = frequency_grid(300, 3300, df=args.df)
     result = sweep_frequencies(model, grid, "both", IntegrationSettings(200, 20, 200), progress=ProgressBar("sweep up"))
     for suffix in (".csv", ".json"):
