@@ -15,8 +15,9 @@ import sys
 import time
 
 from modelgen import load_model
-from modelgen.harmonic import frequency_response, harmonic_balance
-from modelgen.response import IntegrationSettings, frequency_grid, omega_from_hz, sweep_frequencies
+from modelgen.analyses.hb import frequency_response, harmonic_balance
+from modelgen.solvers.integrate import IntegrationSettings
+from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
 
 
 def main() -> int:
@@ -35,7 +36,7 @@ def main() -> int:
     compile_seconds = time.perf_counter() - start
 
     start = time.perf_counter()
-    response = frequency_response(model, omega_from_hz(model, args.fmin), omega_from_hz(model, args.fmax),
+    response = frequency_response(model, model.omega_from_hz(args.fmin), model.omega_from_hz(args.fmax),
                                   harmonics=args.harmonics, samples=args.samples)
     hb_seconds = time.perf_counter() - start
 

@@ -14,9 +14,10 @@ import sys
 import time
 
 from modelgen import load_model
-from modelgen.harmonic import frequency_response, harmonic_balance
-from modelgen.periodic import shooting_for, shooting_response
-from modelgen.response import IntegrationSettings, frequency_grid, omega_from_hz, sweep_frequencies
+from modelgen.analyses.hb import frequency_response, harmonic_balance
+from modelgen.analyses.shooting import shooting_for, shooting_response
+from modelgen.solvers.integrate import IntegrationSettings
+from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
 
 
 def main() -> int:
@@ -26,7 +27,7 @@ def main() -> int:
     parser.add_argument("--df", type=float, default=5.0)
     args = parser.parse_args()
     model = load_model("double-mesh-helical")
-    lo, hi = omega_from_hz(model, args.fmin), omega_from_hz(model, args.fmax)
+    lo, hi = model.omega_from_hz(args.fmin), model.omega_from_hz(args.fmax)
     start = time.perf_counter()
     shooting_for(model, 200, 1, 1)
     harmonic_balance(model, 10, 256)

@@ -24,7 +24,8 @@ import numpy as np
 
 from modelgen import load_model
 from modelgen.numeric.codegen import find_compiler, generate_source
-from modelgen.response import IntegrationSettings, frequency_grid, sweep_frequencies
+from modelgen.solvers.integrate import IntegrationSettings
+from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
 from numpy_rhs import lambdified_rhs
 
 C_RK4 = r"""

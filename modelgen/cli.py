@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import asdict
 import os
 import sys
 from pathlib import Path
@@ -196,39 +197,22 @@ def cmd_derive(args) -> int:
     return 0
 
 
-def _linear_models(model):
-    from .numeric.codegen import virtual_machine
-
-    # Linear analysis needs a handful of evaluations: the virtual machine is faster than compiling.
-    return virtual_machine(model.mean_casadi), virtual_machine(model.linear_casadi)
-
-
-def _modes(model, static=None):
-    from .linear import natural_modes, static_equilibrium
-
-    mean, linear = _linear_models(model)
-    p = linear.model.parameter_vector(0.0)
-    if static is None:
-        static = static_equilibrium(mean, linear, p)
-    return natural_modes(linear, p, len(model.reduced.rigid_body_modes), about=static.state)
-
-
 def cmd_modes(args) -> int:
+    from .analyses.linear import modes
     from .reporting import modes_data, modes_text
 
     model = _model(args)
-    result = _modes(model)
+    result = modes(model)
     _emit(args, modes_data(model, result), modes_text(model, result))
     return 0
 
 
 def cmd_static(args) -> int:
-    from .linear import static_equilibrium
+    from .analyses.linear import statics
     from .reporting import static_data, static_text
 
     model = _model(args)
-    mean, linear = _linear_models(model)
-    result = static_equilibrium(mean, linear, mean.model.parameter_vector(0.0))
+    result = statics(model)
     _emit(args, static_data(model, result, args.dimensionless), static_text(model, result, args.dimensionless))
     return 0
 
@@ -258,7 +242,7 @@ def cmd_codegen(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .linear import static_equilibrium
+    from .analyses.linear import modes as natural_modes, statics
     from .numeric.codegen import generate_source, load_compiled
     from .reporting import derive_data, derive_text, modes_data, modes_text, static_data, static_text
 
@@ -266,11 +250,9 @@ def cmd_report(args) -> int:
     progress = (lambda m: None) if args.json else (lambda m: print(f"[modelgen] {m}", file=sys.stderr))
     progress("deriving and reducing the equations")
     derived = derive_data(model)
-    mean, linear = _linear_models(model)
     progress("static equilibrium and natural modes")
-    p = mean.model.parameter_vector(0.0)
-    static = static_equilibrium(mean, linear, p)
-    modes = _modes(model, static)
+    static = statics(model)
+    modes = natural_modes(model, static)
     progress("generating and compiling C")
     generated = generate_source(model.casadi)
     loaded = load_compiled(model.casadi, warn=lambda m: print(m, file=sys.stderr))
@@ -292,7 +274,7 @@ def cmd_report(args) -> int:
 
 
 def _settings(args):
-    from .response import IntegrationSettings
+    from .solvers.integrate import IntegrationSettings
 
     return IntegrationSettings(args.settle_periods, args.record_periods, args.steps_per_period)
 
@@ -305,7 +287,7 @@ def _check_output(path: str | None, suffixes: tuple[str, ...], option: str) -> N
 def cmd_simulate(args) -> int:
     import numpy as np
 
-    from .response import simulate
+    from .analyses.steady import simulate
     from .results import simulation_data
 
     _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
@@ -357,7 +339,7 @@ def _simulation_text(result, data: dict) -> str:
 
 def cmd_sweep(args) -> int:
     from .progress import ProgressBar
-    from .response import frequency_grid, sweep_frequencies
+    from .analyses.sweep import frequency_grid, sweep_frequencies
     from .results import sweep_data, write_sweep
 
     _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
@@ -406,8 +388,8 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_loadshare(args) -> int:
-    from .pipeline import load_model
-    from .response import simulate
+    from .analyses.loadshare import load_sharing
+    from .measures import DYNAMIC_FACTOR_DEFINITION
 
     _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
     settings = _settings(args)
@@ -416,30 +398,19 @@ def cmd_loadshare(args) -> int:
     except ValueError:
         raise ModelgenError(f"--fm needs comma-separated frequencies in Hz, got '{args.fm}'") from None
     cases = [c.strip() for c in args.cases.split(",")]
-    overrides = parse_assignments(args.assignments)
-    results, rows = {}, []
-    for case in cases:
-        model = load_model(args.model, {**overrides, "case": case}, args.parameter_file)
-        for f in freqs:
-            result = simulate(model, f_hz=f, settings=settings)
-            results[(case, f)] = (result, model.casadi)
-            for m in result.summary.meshes:
-                rows.append({"case": case, "f_mesh_hz": f, "mesh": m.name, "regime": m.regime,
-                             "dynamic_factor_max": m.dynamic_factor_max, "static_share": m.static_share,
-                             "share_mean": m.share_mean, "share_min": m.share_min, "share_max": m.share_max})
-    data = {"model": args.model, "rows": rows}
+    result = load_sharing(args.model, cases, freqs, parse_assignments(args.assignments), args.parameter_file,
+                          settings)
+    data = {"model": args.model, "rows": [asdict(r) for r in result.rows]}
     if args.plot:
         from .plots import plot_load_sharing
 
-        data["plot"] = str(plot_load_sharing(results, args.plot))
+        data["plot"] = str(plot_load_sharing(result.simulations, args.plot))
     lines = [f"{'case':>4} {'f [Hz]':>8} {'mesh':>5} {'regime':>22} {'DF max':>8} {'static share':>13} "
              f"{'dynamic share mean (min-max)':>30}"]
-    for r in rows:
-        lines.append(f"{r['case']:>4} {r['f_mesh_hz']:8.1f} {r['mesh']:>5} {r['regime']:>22} "
-                     f"{r['dynamic_factor_max']:8.4f} {r['static_share']:13.4f} "
-                     f"{r['share_mean']:12.4f} ({r['share_min']:.4f}-{r['share_max']:.4f})")
-    from .analysis import DYNAMIC_FACTOR_DEFINITION
-
+    for r in result.rows:
+        lines.append(f"{r.case:>4} {r.f_mesh_hz:8.1f} {r.mesh:>5} {r.regime:>22} "
+                     f"{r.dynamic_factor_max:8.4f} {r.static_share:13.4f} "
+                     f"{r.share_mean:12.4f} ({r.share_min:.4f}-{r.share_max:.4f})")
     lines.append(DYNAMIC_FACTOR_DEFINITION)
     if "plot" in data:
         lines.append(f"wrote {data['plot']}")
@@ -453,11 +424,9 @@ def _omega_range(args, model):
     if args.fmin is not None or args.fmax is not None:
         if args.fmin is None or args.fmax is None:
             raise ModelgenError("give both --fmin and --fmax")
-        from .response import omega_from_hz
-
         if args.fmin >= args.fmax:
             raise ModelgenError(f"fmin must be below fmax, got {args.fmin:g} >= {args.fmax:g}")
-        return omega_from_hz(model, args.fmin), omega_from_hz(model, args.fmax)
+        return model.omega_from_hz(args.fmin), model.omega_from_hz(args.fmax)
     if args.omega_min is None or args.omega_max is None:
         raise ModelgenError("give --fmin/--fmax (Hz) or --omega-min/--omega-max")
     if not 0 < args.omega_min < args.omega_max or not np.isfinite(args.omega_max):
@@ -492,7 +461,7 @@ def _progress_printer(args):
 
 
 def cmd_shoot(args) -> int:
-    from .periodic import shooting_response
+    from .analyses.shooting import shooting_response
     from .results import response_data
     from .solvers.shooting import check_shooting
 
@@ -532,7 +501,7 @@ def cmd_shoot(args) -> int:
 
 
 def cmd_hb(args) -> int:
-    from .harmonic import frequency_response, parameter_response
+    from .analyses.hb import frequency_response, parameter_response
     from .results import response_data
     from .solvers.hb import check_discretisation, default_samples
 
@@ -546,9 +515,7 @@ def cmd_hb(args) -> int:
     if args.param:
         if args.pmin is None or args.pmax is None or args.fm is None:
             raise ModelgenError("--param needs --pmin, --pmax and --fm")
-        from .response import omega_from_hz
-
-        response = parameter_response(model, args.param, args.pmin, args.pmax, omega_from_hz(model, args.fm),
+        response = parameter_response(model, args.param, args.pmin, args.pmax, model.omega_from_hz(args.fm),
                                       args.harmonics, samples, args.nu, args.ds or 0.03, args.ds_max or 0.03,
                                       args.max_steps, progress=progress)
     else:
@@ -564,7 +531,7 @@ def cmd_hb(args) -> int:
 
         sweep = None
         if args.overlay_sweep and not args.param:
-            from .response import frequency_grid, sweep_frequencies
+            from .analyses.sweep import frequency_grid, sweep_frequencies
 
             f = [pt.f_hz for pt in response.points]
             sweep = sweep_frequencies(model, frequency_grid(min(f), max(f), df=args.overlay_sweep), "both")

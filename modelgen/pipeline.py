@@ -14,7 +14,10 @@ from functools import cached_property
 from pathlib import Path
 from typing import Mapping
 
-from .errors import ModelDefinitionError
+import numpy as np
+
+from .equilibrium import StaticResult, static_equilibrium
+from .errors import ModelDefinitionError, SolveError
 from .numeric.casadi_model import CasadiModel, build_casadi_model
 from .numeric.codegen import LoadedModel, load_compiled, virtual_machine
 from .params import ParameterTable, ParameterValues, Value, load_parameter_file
@@ -122,18 +125,54 @@ class Model:
             cache[key] = compile_period_maps(maps) if compiled else maps
         return cache[key]
 
-    def static(self):
+    def static(self) -> StaticResult:
         """Static equilibrium under the period-averaged loads (cached)."""
-        from .linear import static_equilibrium
-
         if "_static" not in self.__dict__:
             mean, linear = virtual_machine(self.mean_casadi), virtual_machine(self.linear_casadi)
             self.__dict__["_static"] = static_equilibrium(mean, linear, mean.model.parameter_vector(0.0))
         return self.__dict__["_static"]
 
+    def rest_state(self) -> np.ndarray:
+        """Scaled state at rest in the static equilibrium (zero if the model has none)."""
+        x = np.zeros(self.casadi.n_states)
+        try:
+            static = self.static()
+        except SolveError:
+            return x
+        x[: self.casadi.n_dof] = static.state / static.length_scale
+        return x
+
+    def initial_state(self, state=None) -> np.ndarray:
+        """A given scaled initial state, checked, or the rest state."""
+        if state is None:
+            return self.rest_state()
+        x = np.asarray(state, dtype=float)
+        n = self.casadi.n_states
+        if x.shape != (n,):
+            raise SolveError(f"initial state needs {n} values ({', '.join(self.casadi.state_names)})")
+        return x
+
     def scales(self) -> tuple[float, float]:
         """(omega_h [rad/s], length scale [m]) at the model's parameter values."""
-        return virtual_machine(self.casadi).scales(self.casadi.parameter_vector(0.0))
+        if "_scales" not in self.__dict__:
+            self.__dict__["_scales"] = virtual_machine(self.casadi).scales(self.casadi.parameter_vector(0.0))
+        return self.__dict__["_scales"]
+
+    def omega_from_hz(self, f_hz: float) -> float:
+        """Scaled excitation frequency Omega / omega_h of a mesh frequency in Hz."""
+        if not np.isfinite(f_hz) or f_hz <= 0:
+            raise SolveError(f"frequencies must be positive, got {f_hz:g} Hz")
+        return 2 * np.pi * f_hz / self.scales()[0]
+
+    def hz_from_omega(self, omega: float) -> float:
+        """Mesh frequency in Hz of a scaled excitation frequency."""
+        return float(omega * self.scales()[0] / (2 * np.pi))
+
+    def with_values(self, overrides: Mapping[str, Value]) -> "Model":
+        """The same model definition with some parameter values changed."""
+        explicit = dict(self.values.explicit)
+        explicit.update(overrides)
+        return Model(self.definition, self.definition.table.resolve(explicit))
 
     def vm(self) -> LoadedModel:
         return virtual_machine(self.casadi)

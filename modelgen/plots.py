@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .analysis import coordinate_indices, mesh_indices  # noqa: E402
+from .measures import coordinate_indices, mesh_indices  # noqa: E402
 
 
 def _save(fig, path: str | Path) -> Path:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .linear import ModesResult, StaticResult
+from .analyses.linear import ModesResult, StaticResult
 from .pipeline import Model
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import DYNAMIC_FACTOR_DEFINITION
+from .measures import DYNAMIC_FACTOR_DEFINITION
 from .errors import ModelgenError
 
 

@@ -22,7 +22,9 @@ from common import arguments, write_json
 
 import matplotlib.pyplot as plt
 from modelgen import load_model
-from modelgen.response import IntegrationSettings, frequency_grid, simulate, sweep_frequencies
+from modelgen.solvers.integrate import IntegrationSettings
+from modelgen.analyses.steady import simulate
+from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
 
 PAPER_BANDS = ((1125.0, 1730.0), (2610.0, 2750.0))
 PAPER_DF = {"I 550": (1.63, 0.98), "II 550": (1.32,), "I 1155": (8.1, 7.83), "II 1155": (8.2,)}

@@ -13,8 +13,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from modelgen import load_model  # noqa: E402
 from modelgen.params import load_parameter_file, parse_assignments  # noqa: E402
-from modelgen.harmonic import frequency_response  # noqa: E402
-from modelgen.response import IntegrationSettings, frequency_grid, omega_from_hz, sweep_frequencies  # noqa: E402
+from modelgen.analyses.hb import frequency_response  # noqa: E402
+from modelgen.solvers.integrate import IntegrationSettings  # noqa: E402
+from modelgen.analyses.sweep import frequency_grid, sweep_frequencies  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "output"
 # Damping ratio and stiffness model fitted by calibration.py (studies/README.md, "Calibration"); the figure
@@ -50,7 +51,7 @@ def frequency_range(quick: bool) -> tuple[float, float]:
 def branch(overrides: dict, fmin: float, fmax: float):
     """HB frequency response (H = 10, N = 256) of the seed model with some parameters changed."""
     model = load_model("double-mesh-helical", overrides)
-    return frequency_response(model, omega_from_hz(model, fmin), omega_from_hz(model, fmax))
+    return frequency_response(model, model.omega_from_hz(fmin), model.omega_from_hz(fmax))
 
 
 def down_sweep_state(model, f_hz: float, f_start: float = 1500.0):

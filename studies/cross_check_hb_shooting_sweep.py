@@ -18,10 +18,11 @@ import numpy as np
 from common import arguments
 
 from modelgen import load_model
-from modelgen.harmonic import frequency_response
-from modelgen.periodic import shooting_response
+from modelgen.analyses.hb import frequency_response
+from modelgen.analyses.shooting import shooting_response
 from modelgen.plots import plot_response
-from modelgen.response import IntegrationSettings, frequency_grid, omega_from_hz, sweep_frequencies
+from modelgen.solvers.integrate import IntegrationSettings
+from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
 
 
 def main() -> None:
@@ -29,7 +30,7 @@ def main() -> None:
                      extra=lambda parser: parser.add_argument("--df", type=float, default=2.0))
     out = args.out
     model = load_model("double-mesh-helical", {**args.overrides, "case": "I"})
-    lo, hi = omega_from_hz(model, 1300), omega_from_hz(model, 1500)
+    lo, hi = model.omega_from_hz(1300), model.omega_from_hz(1500)
     hb = frequency_response(model, lo, hi, harmonics=10, samples=256)
     shot = shooting_response(model, lo, hi, steps=200, switch=False)[0]
     sweep = sweep_frequencies(model, frequency_grid(1300, 1500, df=args.df), "both", IntegrationSettings(300, 10, 200))

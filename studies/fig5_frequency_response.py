@@ -9,10 +9,11 @@ from __future__ import annotations
 from common import arguments, frequency_range, write_json
 
 from modelgen import load_model
-from modelgen.harmonic import frequency_response
-from modelgen.periodic import shooting_response
+from modelgen.analyses.hb import frequency_response
+from modelgen.analyses.shooting import shooting_response
 from modelgen.plots import plot_response
-from modelgen.response import IntegrationSettings, frequency_grid, omega_from_hz, sweep_frequencies
+from modelgen.solvers.integrate import IntegrationSettings
+from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
 from modelgen.results import response_data
 
 
@@ -20,7 +21,7 @@ def main() -> None:
     args = arguments(__doc__.splitlines()[0])
     fmin, fmax = frequency_range(args.quick)
     model = load_model("double-mesh-helical", {**args.overrides, "case": "I"})
-    lo, hi = omega_from_hz(model, fmin), omega_from_hz(model, fmax)
+    lo, hi = model.omega_from_hz(fmin), model.omega_from_hz(fmax)
     response = frequency_response(model, lo, hi)
     doubled = shooting_response(model, lo, hi)[1:]
     sweep = sweep_frequencies(model, frequency_grid(fmin, fmax, df=20 if args.quick else 10), "both",

@@ -11,7 +11,8 @@ import numpy as np
 from common import arguments, down_sweep_state, write_json
 
 from modelgen import load_model
-from modelgen.response import IntegrationSettings, simulate
+from modelgen.solvers.integrate import IntegrationSettings
+from modelgen.analyses.steady import simulate
 
 
 def main() -> None:

@@ -10,7 +10,8 @@ from common import arguments, down_sweep_state, write_json
 
 from modelgen import load_model
 from modelgen.plots import plot_load_sharing
-from modelgen.response import IntegrationSettings, simulate
+from modelgen.solvers.integrate import IntegrationSettings
+from modelgen.analyses.steady import simulate
 
 PAPER = {("I", 550.0): (1.63, 0.98), ("I", 1155.0): (8.1, 7.83), ("II", 550.0): (1.32, 1.32), ("II", 1155.0): (8.2, 8.2)}
 

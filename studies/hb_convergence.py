@@ -17,14 +17,14 @@ import time
 from common import arguments
 
 from modelgen import load_model
-from modelgen.harmonic import frequency_response
-from modelgen.response import omega_from_hz
+from modelgen.analyses.hb import frequency_response
+
 
 
 def main() -> None:
     args = arguments(__doc__.splitlines()[0], calibrated=False)
     model = load_model("double-mesh-helical", {**args.overrides, "case": "I"})
-    lo, hi = omega_from_hz(model, 1300), omega_from_hz(model, 1500)
+    lo, hi = model.omega_from_hz(1300), model.omega_from_hz(1500)
     grid = [(5, 128), (10, 64), (10, 128), (10, 256), (10, 512), (20, 256), (20, 512)]
     if args.quick:
         grid = [(10, 128), (10, 256)]

@@ -15,9 +15,10 @@ import json
 from common import arguments
 
 from modelgen import load_model
-from modelgen.harmonic import frequency_response
+from modelgen.analyses.hb import frequency_response
 from modelgen.plots import plot_response
-from modelgen.response import IntegrationSettings, frequency_grid, omega_from_hz, sweep_frequencies
+from modelgen.solvers.integrate import IntegrationSettings
+from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
 from modelgen.results import response_data, sweep_data
 
 
@@ -30,7 +31,7 @@ def main() -> None:
     args = arguments(__doc__.splitlines()[0], calibrated=False, extra=options, quick=False)
     out = args.out
     model = load_model("double-mesh-helical", {**args.overrides, "case": "I"})
-    response = frequency_response(model, omega_from_hz(model, 1300), omega_from_hz(model, 1500),
+    response = frequency_response(model, model.omega_from_hz(1300), model.omega_from_hz(1500),
                                   harmonics=args.harmonics, samples=args.samples)
     sweep = sweep_frequencies(model, frequency_grid(1300, 1500, df=args.df), "both", IntegrationSettings(300, 10, 200))
     plot_response(response, out / "hb_jumps_vs_sweeps.png", ["u1", "u3", "z1"], sweep=sweep)

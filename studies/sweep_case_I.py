@@ -3,7 +3,7 @@
 Usage: python studies/sweep_case_I.py [--df 10] [--out studies/output]
 
 Writes sweep_case_I.png, .csv and .json with the detected jumps. Uses only the
-public API: modelgen.load_model, modelgen.response.sweep_frequencies.
+public API: modelgen.load_model, modelgen.analyses.sweep.sweep_frequencies.
 """
 
 from __future__ import annotations
@@ -13,7 +13,8 @@ from common import arguments
 from modelgen import load_model
 from modelgen.plots import plot_sweep
 from modelgen.progress import ProgressBar
-from modelgen.response import IntegrationSettings, frequency_grid, sweep_frequencies
+from modelgen.solvers.integrate import IntegrationSettings
+from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
 from modelgen.results import write_sweep
 
 

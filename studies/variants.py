@@ -10,10 +10,10 @@ import matplotlib.pyplot as plt
 from common import arguments, frequency_range, write_json
 
 from modelgen import load_model
-from modelgen.harmonic import frequency_response
-from modelgen.linear import natural_modes, static_equilibrium
+from modelgen.analyses.hb import frequency_response
+from modelgen.analyses.linear import natural_modes, static_equilibrium
 from modelgen.numeric.codegen import virtual_machine
-from modelgen.response import omega_from_hz
+
 
 
 def main() -> None:
@@ -27,7 +27,7 @@ def main() -> None:
         p = mean.model.parameter_vector(0.0)
         static = static_equilibrium(mean, linear, p)
         modes = natural_modes(linear, p, len(model.reduced.rigid_body_modes), about=static.state)
-        response = frequency_response(model, omega_from_hz(model, fmin), omega_from_hz(model, fmax))
+        response = frequency_response(model, model.omega_from_hz(fmin), model.omega_from_hz(fmax))
         f = [pt.f_hz for pt in response.points]
         a = [pt.coordinates["u1"]["amplitude"] for pt in response.points]
         line, = ax.plot(f, a, label=name)

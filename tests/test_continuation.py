@@ -8,7 +8,7 @@ from scipy.optimize import brentq
 
 from modelgen import load_model
 from modelgen.errors import SolveError
-from modelgen.harmonic import frequency_response
+from modelgen.analyses.hb import frequency_response
 from modelgen.solvers.continuation import Settings, continue_branch
 
 from oracles import mathieu_multipliers

@@ -8,7 +8,8 @@ from scipy.optimize import fsolve
 
 from modelgen import load_model
 from modelgen.errors import SolveError
-from modelgen.harmonic import HBProblem, frequency_response, harmonic_balance
+from modelgen.analyses.hb import frequency_response, harmonic_balance
+from modelgen.solvers.hb import HBProblem
 from modelgen.solvers.hb import build_harmonic_balance, check_discretisation, fourier_matrices, from_time_series
 from modelgen.solvers.integrate import advance
 from modelgen.solvers.stability import sort_multipliers
@@ -145,11 +146,12 @@ def test_seed_hb_band_matches_the_sweeps_over_the_whole_range():
     Over 300-3300 Hz with the default step the continuation used to step over this band's folds onto the
     upper branch (no fold found); the band must equal the one where up and down sweeps differ (5 Hz grid).
     """
-    from modelgen.response import IntegrationSettings, frequency_grid, omega_from_hz, sweep_frequencies
+    from modelgen.solvers.integrate import IntegrationSettings
+    from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
 
     model = load_model("double-mesh-helical", {"case": "I", "zeta": 0.04, "stiffness": "square", "n_fourier": 1,
                                                "k_axial": 2e9})
-    response = frequency_response(model, omega_from_hz(model, 300), omega_from_hz(model, 3300))
+    response = frequency_response(model, model.omega_from_hz(300), model.omega_from_hz(3300))
     (hb_band,) = response.multivalued_bands()
     sweep = sweep_frequencies(model, frequency_grid(1000, 1500, df=5), "both", IntegrationSettings(200, 4, 200))
     (sweep_band,) = sweep.bands("u1")

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from modelgen.linear import natural_modes, static_equilibrium
+from modelgen.analyses.linear import natural_modes, static_equilibrium
 from modelgen.numeric.codegen import virtual_machine
 from modelgen.params import parse_assignments
 from modelgen.pipeline import load_model

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from modelgen.errors import ModelgenError, ParameterError
-from modelgen.linear import natural_modes, static_equilibrium
+from modelgen.analyses.linear import natural_modes, static_equilibrium
 from modelgen.numeric.codegen import virtual_machine
 from modelgen.params import (
     Parameter, ParameterTable, load_parameter_file, nonnegative, parse_assignments, positive,

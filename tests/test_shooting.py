@@ -8,8 +8,8 @@ from scipy.optimize import brentq
 
 from modelgen import load_model
 from modelgen.errors import SolveError
-from modelgen.harmonic import frequency_response
-from modelgen.periodic import shooting_for, shooting_response
+from modelgen.analyses.hb import frequency_response
+from modelgen.analyses.shooting import shooting_for, shooting_response
 from modelgen.solvers.integrate import advance
 from modelgen.solvers.shooting import ShootingProblem, check_shooting, spread_over_segments
 

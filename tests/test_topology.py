@@ -18,7 +18,7 @@ import sympy as sp
 
 import modelgen
 from modelgen.errors import ModelDefinitionError, ModelgenError
-from modelgen.linear import natural_modes, static_equilibrium
+from modelgen.analyses.linear import natural_modes, static_equilibrium
 from modelgen.numeric.codegen import virtual_machine
 from modelgen.pipeline import load_model
 from modelgen.symbolic.derive import topology_to_lagrangian

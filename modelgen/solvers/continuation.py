@@ -98,6 +98,11 @@ class Branch:
         return self.status in ("completed", "max-steps")
 
 
+def default_step(lam_min: float, lam_max: float) -> float:
+    """Largest arclength step: 0.03 (scaled units), or a hundredth of a narrower range for a smooth figure."""
+    return min(0.03, (lam_max - lam_min) / 100)
+
+
 class _Corrector:
     def __init__(self, problem: Problem, settings: Settings):
         self.problem, self.settings = problem, settings

@@ -25,6 +25,7 @@ import numpy as np
 from ..errors import SolveError
 from ..numeric.casadi_model import CasadiModel
 from ..numeric.codegen import compile_source, compiler_or_warn, generate_c, load_functions
+from .stability import hill_exponents, multipliers_from_exponents
 
 
 def fourier_matrices(H: int, N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -221,3 +222,39 @@ def compile_harmonic_balance(hb: HarmonicBalance) -> HarmonicBalance:
     library = compile_source(hb.c_name, files[f"{hb.c_name}.c"])
     return HarmonicBalance(hb.model, hb.harmonics, hb.samples, hb.nu, hb.c_name,
                            load_functions(names, library), backend="c")
+
+
+class HBProblem:
+    """R(X, lam) = 0 with lam the excitation frequency or one named parameter (Omega fixed)."""
+
+    def __init__(self, hb: HarmonicBalance, p: np.ndarray, parameter_index: int | None = None):
+        self.hb, self.p, self.index = hb, np.array(p, dtype=float), parameter_index
+        self._last = (None, None)  # the corrector, tangent and monitor ask for the same point in turn
+
+    def _args(self, lam: float):
+        p = self.p.copy()
+        if self.index is None:
+            return lam, p
+        p[self.index] = lam
+        return p[0], p
+
+    def residual(self, x, lam):
+        omega, p = self._args(lam)
+        return self.hb.residual(x, omega, p)
+
+    def jacobian(self, x, lam):
+        key = (np.asarray(x, dtype=float).tobytes(), float(lam))
+        if self._last[0] == key:
+            return self._last[1]
+        omega, p = self._args(lam)
+        R, JX, Jw = self.hb.jacobians(x, omega, p)
+        result = (R, JX, Jw if self.index is None else self.hb.parameter_jacobian(x, omega, p)[:, self.index])
+        self._last = (key, result)
+        return result
+
+    def multipliers(self, x, lam) -> np.ndarray:
+        omega, p = self._args(lam)
+        _, JX, _ = self.jacobian(x, lam)
+        delta1 = self.hb.hill_damping(x, omega, p)
+        exponents = hill_exponents(JX, delta1, self.hb.n_dof, self.hb.harmonics, omega / self.hb.nu)
+        return multipliers_from_exponents(exponents, omega / self.hb.nu)

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import SolveError
 from ..numeric.codegen import LoadedModel
-from .rk4 import PeriodMaps
+from .rk4 import PeriodMaps, check_steps
 
 
 class IntegrationError(SolveError):
@@ -25,6 +25,22 @@ class IntegrationError(SolveError):
         super().__init__(message)
         self.omega = omega
         self.period_index = period_index
+
+
+@dataclass(frozen=True)
+class IntegrationSettings:
+    """Periods to settle and to record, fixed RK4 steps per excitation period."""
+
+    settle_periods: int = 200
+    record_periods: int = 20
+    steps_per_period: int = 200
+
+    def __post_init__(self) -> None:
+        check_steps(self.steps_per_period)
+        if self.record_periods < 1:
+            raise SolveError(f"record periods must be at least 1, got {self.record_periods}")
+        if self.settle_periods < 0:
+            raise SolveError(f"settle periods must be non-negative, got {self.settle_periods}")
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from modelgen.analysis import contact_regime, detect_jumps, hysteresis_bands, multivalued_bands, periodicity
+from modelgen.measures import contact_regime, detect_jumps, hysteresis_bands, multivalued_bands, periodicity
 
 
 def test_contact_regimes():

@@ -10,7 +10,9 @@ import pytest
 from modelgen import load_model
 from modelgen.cli import main
 from modelgen.errors import SolveError
-from modelgen.response import IntegrationSettings, frequency_grid, simulate, sweep_frequencies
+from modelgen.solvers.integrate import IntegrationSettings
+from modelgen.analyses.steady import simulate
+from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
 
 QUICK = IntegrationSettings(settle_periods=40, record_periods=4, steps_per_period=100)
 
@@ -73,7 +75,7 @@ def test_sweep_both_directions_find_the_duffing_hysteresis():
 
 def test_sweep_band_lies_between_the_hb_folds():
     """Hardening Duffing: the band where up and down sweeps differ is the HB branch's multi-valued band."""
-    from modelgen.harmonic import frequency_response
+    from modelgen.analyses.hb import frequency_response
 
     model = load_model("duffing", {"gamma": 0.3, "zeta": 0.05, "F": 0.3})
     omega = np.linspace(0.8, 2.0, 61)

@@ -1,0 +1,110 @@
+"""Frequency responses by harmonic balance and arclength continuation: the API behind ``modelgen hb``."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from ..errors import SolveError
+from ..measures import coordinate_indices
+from ..pipeline import Model
+from ..responses import FrequencyResponse, coordinate_extremes, package_branch
+from ..solvers.continuation import Branch, Settings, continue_branch, default_step
+from ..solvers.hb import (HarmonicBalance, HBProblem, build_harmonic_balance, compile_harmonic_balance,
+                          from_time_series)
+from ..solvers.integrate import advance
+
+
+class _Measures:
+    """Extremes of every named coordinate over one period, from the Fourier series on a fine grid."""
+
+    def __init__(self, model: Model, hb: HarmonicBalance, samples: int = 128):
+        self.model, self.hb = model, hb
+        self.theta = 2 * np.pi * np.arange(samples) / samples
+        self.outputs = model.casadi.function("outputs").map(samples)
+        self.index = coordinate_indices(model.casadi)
+        self.length = model.scales()[1]
+
+    def __call__(self, x, omega, p) -> dict[str, dict[str, float]]:
+        states = self.hb.states_at(x, omega, self.theta)
+        times = self.theta / (omega / self.hb.nu)
+        Y = np.array(self.outputs(times[None, :], states.T, p), dtype=float)
+        return coordinate_extremes(Y.T, self.index, self.length)
+
+
+def starting_guess(model: Model, hb: HarmonicBalance, omega: float, p: np.ndarray, settle: int = 400,
+                   steps: int | None = None) -> np.ndarray:
+    """HB unknowns from the steady state reached by time integration (period nu)."""
+    steps = steps or max(400, 4 * hb.samples)
+    maps = model.period_maps(steps)
+    q = np.array(p, dtype=float)
+    q[0] = omega
+    x = advance(maps, model.rest_state(), q, settle)
+    samples = []
+    for _ in range(hb.nu):
+        _, X, _ = maps.trajectory(x, q)
+        samples.append(X[:-1])
+        x = X[-1]
+    return from_time_series(np.vstack(samples), model.casadi.n_dof, hb.harmonics)
+
+
+def harmonic_balance(model: Model, harmonics: int, samples: int | None = None, nu: int = 1,
+                     compiled: bool = True) -> HarmonicBalance:
+    key = (int(harmonics), samples, int(nu), compiled)
+    cache = model.__dict__.setdefault("_harmonic_balance", {})
+    if key not in cache:
+        hb = build_harmonic_balance(model.casadi, harmonics, samples, nu)
+        cache[key] = compile_harmonic_balance(hb) if compiled else hb
+    return cache[key]
+
+
+def frequency_response(model: Model, omega_min: float, omega_max: float, harmonics: int = 10,
+                       samples: int | None = None, nu: int = 1, ds: float | None = None,
+                       ds_max: float | None = None,
+                       max_steps: int = 5000, direction: str = "up", stability: bool = True,
+                       progress: Callable[[int, float], None] | None = None,
+                       start: np.ndarray | None = None, compiled: bool = True) -> FrequencyResponse:
+    """HB branch in the scaled excitation frequency from omega_min to omega_max (or back)."""
+    if not (np.isfinite(omega_min) and np.isfinite(omega_max)) or omega_min <= 0 or omega_min >= omega_max:
+        raise SolveError(f"need 0 < omega_min < omega_max, got {omega_min:g}, {omega_max:g}")
+    hb = harmonic_balance(model, harmonics, samples, nu, compiled)
+    p = model.casadi.parameter_vector(omega_min)
+    lam0 = omega_min if direction == "up" else omega_max
+    x0 = start if start is not None else starting_guess(model, hb, lam0, p)
+    problem = HBProblem(hb, p)
+    ds_max = ds_max if ds_max is not None else default_step(omega_min, omega_max)
+    ds = min(ds if ds is not None else ds_max, ds_max)
+    settings = Settings(lam_min=omega_min, lam_max=omega_max, ds=ds, ds_max=ds_max, max_steps=max_steps)
+    branch = continue_branch(problem, x0, lam0, settings, 1 if direction == "up" else -1,
+                             problem.multipliers if stability else None, progress)
+    return _package(model, hb, branch, p, None)
+
+
+def parameter_response(model: Model, name: str, value_min: float, value_max: float, omega: float,
+                       harmonics: int = 10, samples: int | None = None, nu: int = 1, ds: float = 0.03,
+                       ds_max: float = 0.03, max_steps: int = 5000, stability: bool = True,
+                       progress=None, compiled: bool = True) -> FrequencyResponse:
+    """HB branch in one named parameter at a fixed scaled excitation frequency."""
+    names = model.casadi.parameter_names
+    if name not in names[1:]:
+        raise SolveError(f"'{name}' is not a numeric parameter of {model.name} (have {', '.join(names[1:])})")
+    if not value_min < value_max:
+        raise SolveError(f"need {name} min < max, got {value_min:g}, {value_max:g}")
+    index = names.index(name)
+    hb = harmonic_balance(model, harmonics, samples, nu, compiled)
+    p = model.casadi.parameter_vector(omega, {name: value_min})
+    scale = max(abs(value_min), abs(value_max))
+    # Start from the steady state of the model at value_min.
+    start_model = model.with_values({name: value_min})
+    x0 = starting_guess(start_model, harmonic_balance(start_model, harmonics, samples, nu, compiled), omega, p)
+    problem = HBProblem(hb, p, index)
+    settings = Settings(lam_min=value_min, lam_max=value_max, ds=min(ds, ds_max), ds_max=ds_max, max_steps=max_steps,
+                        lam_scale=scale)
+    branch = continue_branch(problem, x0, value_min, settings, 1, problem.multipliers if stability else None,
+                             progress)
+    return _package(model, hb, branch, p, index)
+
+
+def _package(model: Model, hb: HarmonicBalance, branch: Branch, p, index) -> FrequencyResponse:
+    return package_branch(model, branch, p, index, _Measures(model, hb), hb.harmonics, hb.samples, hb.nu)

@@ -1,0 +1,156 @@
+"""Periodic solutions by shooting with continuation and branch switching: the API behind ``modelgen shoot``.
+
+Results are :class:`~modelgen.responses.FrequencyResponse` objects, as for
+harmonic balance, so both print, plot and export the same way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Callable
+
+import numpy as np
+
+from ..errors import SolveError
+from ..measures import coordinate_indices
+from ..pipeline import Model
+from ..responses import FrequencyResponse, coordinate_extremes, package_branch
+from ..solvers.continuation import Branch, Settings, continue_branch, default_step
+from ..solvers.integrate import advance
+from ..solvers.shooting import Shooting, ShootingProblem, build_shooting, compile_shooting, spread_over_segments
+
+
+def shooting_for(model: Model, steps: int, segments: int, nu: int) -> Shooting:
+    key = (int(steps), int(segments), int(nu))
+    cache = model.__dict__.setdefault("_shooting", {})
+    if key not in cache:
+        cache[key] = compile_shooting(build_shooting(model.casadi, steps, segments, nu))
+    return cache[key]
+
+
+class _OrbitMeasures:
+    """Extremes of every named coordinate along the orbit, from the RK4 steps of nu periods."""
+
+    def __init__(self, model: Model, steps: int):
+        self.maps = model.period_maps(steps)
+        self.index = coordinate_indices(model.casadi)
+        self.length = model.scales()[1]
+
+    def __call__(self, x0, p, nu: int) -> dict[str, dict[str, float]]:
+        x = np.asarray(x0, dtype=float)
+        outputs = []
+        for _ in range(nu):
+            _, X, Y = self.maps.trajectory(x, p)
+            outputs.append(Y[:-1])
+            x = X[-1]
+        return coordinate_extremes(np.vstack(outputs), self.index, self.length)
+
+
+def _package(model: Model, shooting: Shooting, branch: Branch, p, measures: _OrbitMeasures) -> FrequencyResponse:
+    n = model.casadi.n_states
+    return package_branch(model, branch, p, None, lambda x, omega, q: measures(x[:n], q, shooting.nu),
+                          0, shooting.steps_per_period, shooting.nu)
+
+
+def shooting_start(model: Model, omega: float, p: np.ndarray, steps: int, settle: int = 300) -> np.ndarray:
+    """State on the steady orbit reached by time integration from the static equilibrium."""
+    q = np.array(p, dtype=float)
+    q[0] = omega
+    return advance(model.period_maps(steps), model.rest_state(), q, settle)
+
+
+def shooting_response(model: Model, omega_min: float, omega_max: float, steps: int = 200, segments: int = 1,
+                      nu: int = 1, ds: float | None = None, ds_max: float | None = None, max_steps: int = 5000,
+                      direction: str = "up", switch: bool = True, max_switches: int = 4,
+                      progress: Callable[[int, float], None] | None = None) -> list[FrequencyResponse]:
+    """The branch from one end of the range, then (``switch``) the period-doubled branches born on it.
+
+    Returns the responses in the order they were traced: the first is the
+    starting branch, each later one starts at a period doubling of an earlier one.
+    """
+    if not (np.isfinite(omega_min) and np.isfinite(omega_max)) or omega_min <= 0 or omega_min >= omega_max:
+        raise SolveError(f"need 0 < omega_min < omega_max, got {omega_min:g}, {omega_max:g}")
+    ds_max = ds_max if ds_max is not None else default_step(omega_min, omega_max)
+    settings = Settings(lam_min=omega_min, lam_max=omega_max, ds=min(ds or ds_max, ds_max), ds_max=ds_max,
+                        max_steps=max_steps)
+    shooting = shooting_for(model, steps, segments, nu)
+    p = model.casadi.parameter_vector(omega_min)
+    lam0 = omega_min if direction == "up" else omega_max
+    start = shooting_start(model, lam0, p, steps)
+    problem = ShootingProblem(shooting, p)
+    x0 = spread_over_segments(shooting, start, lam0, p)
+    measures = _OrbitMeasures(model, steps)
+    branch = continue_branch(problem, x0, lam0, settings, 1 if direction == "up" else -1, problem.multipliers,
+                             progress)
+    responses = [_package(model, shooting, branch, p, measures)]
+    queue = [(shooting, problem, branch)]
+    reached: list[tuple[int, float]] = []  # (nu, lam) where a switched branch met its parent again
+    traced: list[tuple[int, Branch]] = []
+    while switch and queue and len(responses) <= max_switches:
+        parent_shooting, parent_problem, parent = queue.pop(0)
+        for event in parent.events:
+            if event.kind != "period-doubling" or len(responses) > max_switches:
+                continue
+            lam = event.point.lam
+            if any(nu == 2 * parent_shooting.nu and abs(lam - end) < 1e-3 * (1 + abs(lam)) for nu, end in reached):
+                continue  # the period-2 branch born here was already traced from its other end
+            if any(_passes_near(branch_, event.point, parent_shooting.n_states, settings.ds_max)
+                   for nu, branch_ in traced if nu == 2 * parent_shooting.nu):
+                continue
+            child = _switch(model, parent_shooting, parent_problem, event.point, settings, p, progress)
+            if child is None:
+                continue
+            child_shooting, child_problem, child_branch = child
+            traced.append((child_shooting.nu, child_branch))
+            responses.append(_package(model, child_shooting, child_branch, p, measures))
+            if child_branch.message.startswith("reached a branch-point"):
+                reached.append((child_shooting.nu, child_branch.points[-1].lam))
+            queue.append(child)
+    return responses
+
+
+def _passes_near(branch: Branch, point, n: int, ds: float) -> bool:
+    """Whether a traced branch comes back to a bifurcation point (so it was born there too)."""
+    target = np.concatenate([point.x[:n], [point.lam]])
+    return any(np.linalg.norm(np.concatenate([pt.x[:n], [pt.lam]]) - target) < 5 * ds for pt in branch.points[5:])
+
+
+def _switch(model, shooting: Shooting, problem: ShootingProblem, point, settings: Settings, p, progress):
+    """Start the period-2 branch at a period doubling along the Floquet vector of the multiplier -1."""
+    n = shooting.n_states
+    monodromy = problem.monodromy(point.x, point.lam)
+    values, vectors = np.linalg.eig(monodromy)
+    k = int(np.argmin(np.abs(values + 1)))
+    if abs(values[k].imag) > 1e-6 or values[k].real > 0:
+        return None
+    v = np.real(vectors[:, k])
+    v /= np.linalg.norm(v)
+    doubled = shooting_for(model, shooting.steps_per_period, shooting.segments * 2 if shooting.segments > 1 else 1,
+                           shooting.nu * 2)
+    q = np.array(p, dtype=float)
+    q[0] = point.lam
+    child_problem = ShootingProblem(doubled, p)
+    x0 = spread_over_segments(doubled, point.x[:n], point.lam, q)
+    # Tangent of the new branch: the Floquet vector carried along the segments, no change in lam.
+    directions = [v]
+    times = doubled.start_times(point.lam)
+    for segment in range(doubled.segments - 1):
+        _, A, _, _ = doubled.segment(x0[segment * n:(segment + 1) * n], times[segment], q)
+        directions.append(A @ directions[-1])
+    tangent = np.concatenate([*directions, [0.0]])
+    # The period-2 branch ends where it meets a period-1 branch again (a branch point of the doubled problem).
+    # A small first step: a full step along the unit Floquet vector can overshoot a small-amplitude orbit and
+    # converge far along the new branch, leaving its start near the bifurcation untraced.
+    child_settings = replace(settings, ds=max(settings.ds / 20, settings.ds_min), stop_at=("branch-point",))
+    branch = continue_branch(child_problem, x0, point.lam, child_settings, 1, child_problem.multipliers, progress,
+                             start_tangent=tangent)
+    if len(branch.points) < 3:
+        return None
+    # The start is the period-1 orbit itself; drop it so the branch holds period-2 points only. The PD is a
+    # pitchfork of the doubled problem whose tip turns in lam: that turn is the bifurcation, not a fold, and the
+    # sign flips of the tiny lam component there are dropped until the branch leaves a small window around it.
+    window = 1e-3 * (1 + abs(point.lam))
+    leaves = next((i for i, pt in enumerate(branch.points) if abs(pt.lam - point.lam) > window), len(branch.points))
+    events = tuple(e for e in branch.events if e.after_index > 0 and not (e.kind == "fold" and e.after_index < leaves))
+    branch = Branch(branch.points[1:], events, branch.status, branch.message)
+    return doubled, child_problem, branch

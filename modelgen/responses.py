@@ -1,0 +1,119 @@
+"""Frequency responses of periodic solutions: one result type for every continuation method.
+
+Harmonic balance and shooting both return a :class:`FrequencyResponse`: the
+branch's points (with per-coordinate extremes, stability and the largest
+Floquet multiplier), its located events (folds, period doublings, ...) and how
+the continuation ended. :func:`package_branch` turns a solver's
+:class:`~modelgen.solvers.continuation.Branch` into one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .errors import SolveError
+from .measures import Band, multivalued_bands
+from .pipeline import Model
+from .solvers.continuation import Branch
+
+Measures = Callable[[np.ndarray, float, np.ndarray], dict[str, dict[str, float]]]
+
+
+@dataclass(frozen=True)
+class ResponsePoint:
+    omega: float
+    f_hz: float
+    parameter: float | None
+    coordinates: dict[str, dict[str, float]]
+    stable: bool | None
+    max_multiplier: float | None
+    x: np.ndarray = field(repr=False)
+
+
+@dataclass(frozen=True)
+class ResponseEvent:
+    kind: str
+    omega: float
+    f_hz: float
+    parameter: float | None
+    coordinates: dict[str, dict[str, float]]
+    max_multiplier: float | None
+
+
+@dataclass(frozen=True)
+class FrequencyResponse:
+    """One continuation branch; ``harmonics`` is 0 for shooting, where ``samples`` holds the steps per period."""
+
+    model: str
+    harmonics: int
+    samples: int
+    nu: int
+    parameter: str | None
+    points: tuple[ResponsePoint, ...]
+    events: tuple[ResponseEvent, ...]
+    status: str
+    message: str
+    omega_h: float
+    length_scale: float
+
+    @property
+    def folds(self) -> tuple[ResponseEvent, ...]:
+        return tuple(e for e in self.events if e.kind == "fold")
+
+    @property
+    def bifurcations(self) -> tuple[ResponseEvent, ...]:
+        return tuple(e for e in self.events if e.kind != "fold")
+
+    def multivalued_bands(self) -> tuple[Band, ...]:
+        """Frequency intervals [Hz] where this branch has at least three solutions (between its folds)."""
+        if self.parameter is not None:
+            raise SolveError("multi-valued bands are defined for frequency responses, not parameter continuation")
+        return multivalued_bands(np.array([pt.f_hz for pt in self.points]), np.array([e.f_hz for e in self.folds]))
+
+
+def coordinate_extremes(outputs: np.ndarray, index: dict[str, int], length: float) -> dict[str, dict[str, float]]:
+    """Max, min, mean and amplitude (half the range) of each named coordinate over samples of one orbit, / L."""
+    result = {}
+    for name, i in index.items():
+        u = outputs[:, i] / length
+        result[name] = {"max": float(u.max()), "min": float(u.min()), "mean": float(u.mean()),
+                        "amplitude": float((u.max() - u.min()) / 2)}
+    return result
+
+
+def package_branch(model: Model, branch: Branch, p: np.ndarray, index: int | None, measures: Measures,
+                   harmonics: int, samples: int, nu: int) -> FrequencyResponse:
+    """A solver branch as a frequency response: frequencies in Hz, coordinates measured along each orbit.
+
+    ``index`` is the parameter-vector index of the continuation parameter (None: the frequency);
+    ``measures(x, omega, p)`` gives the coordinate extremes of the orbit with unknowns x.
+    """
+    omega_h, length = model.scales()
+
+    def args(lam: float) -> tuple[float, np.ndarray]:
+        q = np.array(p, dtype=float)
+        q[0 if index is None else index] = lam
+        return float(q[0]), q
+
+    def parameter(lam: float) -> float | None:
+        return None if index is None else float(lam)
+
+    points = []
+    for pt in branch.points:
+        omega, q = args(pt.lam)
+        points.append(ResponsePoint(omega, model.hz_from_omega(omega), parameter(pt.lam), measures(pt.x, omega, q),
+                                    pt.stable, pt.max_multiplier, pt.x))
+    events = []
+    for ev in branch.events:
+        omega, q = args(ev.point.lam)
+        events.append(ResponseEvent(ev.kind, omega, model.hz_from_omega(omega), parameter(ev.point.lam),
+                                    measures(ev.point.x, omega, q), ev.point.max_multiplier))
+    return FrequencyResponse(
+        model=model.name, harmonics=harmonics, samples=samples, nu=nu,
+        parameter=None if index is None else model.casadi.parameter_names[index],
+        points=tuple(points), events=tuple(events), status=branch.status, message=branch.message,
+        omega_h=omega_h, length_scale=length,
+    )
