@@ -10,8 +10,18 @@ Typical use::
 
 from .errors import ModelgenError
 from .pipeline import Model, load_model, resolve_definition
-from .symbolic.functions import Backlash, BacklashEnergy, Contact
-from .symbolic.lagrangian import LagrangianSpec
+
+_SYMBOLIC = {"Backlash": "functions", "BacklashEnergy": "functions", "Contact": "functions",
+             "LagrangianSpec": "lagrangian"}
+
+
+def __getattr__(name: str):
+    """The SymPy-based names are imported on first use, so ``import modelgen`` stays light."""
+    if name in _SYMBOLIC:
+        import importlib
+
+        return getattr(importlib.import_module(f".symbolic.{_SYMBOLIC[name]}", __name__), name)
+    raise AttributeError(f"module 'modelgen' has no attribute '{name}'")
 
 __all__ = [
     "Backlash", "BacklashEnergy", "Contact", "LagrangianSpec", "Model", "ModelgenError",

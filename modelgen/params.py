@@ -7,11 +7,12 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import Literal, Mapping
-
-import sympy as sp
+from typing import TYPE_CHECKING, Literal, Mapping
 
 from .errors import ParameterError
+
+if TYPE_CHECKING:
+    import sympy as sp
 
 Value = float | int | str
 Kind = Literal["real", "int", "choice"]
@@ -42,8 +43,10 @@ class Parameter:
     def structural(self) -> bool:
         return self.kind != "real"
 
-    def symbol(self) -> sp.Symbol:
+    def symbol(self) -> "sp.Symbol":
         """The SymPy symbol standing for this parameter in the equations."""
+        import sympy as sp
+
         if self.lower is not None and self.lower >= 0 and self.lower_open:
             return sp.Symbol(self.name, positive=True)
         if self.lower is not None and self.lower >= 0:
@@ -121,14 +124,18 @@ class ParameterValues:
     def is_set(self, name: str) -> bool:
         return name in self.explicit
 
-    def symbol(self, name: str) -> sp.Symbol:
+    def symbol(self, name: str) -> "sp.Symbol":
         """Symbol carrying this parameter's value: an inherited parameter that the
         user did not set is represented by its parent's symbol, so a change of the
         parent moves every element that follows it."""
+        return self.table[self.symbol_name(name)].symbol()
+
+    def symbol_name(self, name: str) -> str:
+        """Name of the parameter whose symbol carries ``name``'s value (see :meth:`symbol`)."""
         parameter = self.table[name]
         if parameter.inherits is not None and name not in self.explicit:
-            return self.symbol(parameter.inherits)
-        return parameter.symbol()
+            return self.symbol_name(parameter.inherits)
+        return name
 
     def numeric(self) -> dict[str, float]:
         """Values of all real parameters by name."""

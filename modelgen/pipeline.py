@@ -16,15 +16,18 @@ from typing import Mapping
 
 import numpy as np
 
+from typing import TYPE_CHECKING
+
+from .catalog import ModelDefinition, get_builtin
 from .equilibrium import StaticResult, static_equilibrium
 from .errors import ModelDefinitionError, SolveError
 from .numeric.casadi_model import CasadiModel, build_casadi_model
 from .numeric.codegen import LoadedModel, load_compiled, virtual_machine
 from .params import ParameterTable, ParameterValues, Value, load_parameter_file
-from .symbolic.derive import derive
-from .symbolic.lagrangian import LagrangianSpec, SymbolicModel
-from .symbolic.models import ModelDefinition, get_builtin
-from .symbolic.reduce import ReducedModel, reduce, time_averaged
+
+if TYPE_CHECKING:  # SymPy is imported only when a model is derived
+    from .symbolic.lagrangian import LagrangianSpec, SymbolicModel
+    from .symbolic.reduce import ReducedModel
 
 
 def resolve_definition(reference: str) -> ModelDefinition:
@@ -48,6 +51,8 @@ def _load_python_model(path: Path) -> ModelDefinition:
         spec.loader.exec_module(module)
     except Exception as exc:  # a user's file can fail in any way; report it in one line
         raise ModelDefinitionError(f"{path}: {type(exc).__name__}: {exc}") from None
+    from .symbolic.lagrangian import LagrangianSpec
+
     model = getattr(module, "MODEL", None)
     if isinstance(model, ModelDefinition):
         return model
@@ -90,10 +95,14 @@ class Model:
 
     @cached_property
     def symbolic(self) -> SymbolicModel:
+        from .symbolic.derive import derive
+
         return derive(self.spec)
 
     @cached_property
     def reduced(self) -> ReducedModel:
+        from .symbolic.reduce import reduce
+
         return reduce(self.symbolic)
 
     @cached_property
@@ -103,11 +112,15 @@ class Model:
     @cached_property
     def mean_casadi(self) -> CasadiModel:
         """Time-averaged model (mean mesh stiffness), clearances kept: for statics."""
+        from .symbolic.reduce import time_averaged
+
         return build_casadi_model(time_averaged(self.reduced), self.name + "-mean")
 
     @cached_property
     def linear_casadi(self) -> CasadiModel:
         """Time-averaged, in-contact model: linear, for natural frequencies and modes."""
+        from .symbolic.reduce import time_averaged
+
         return build_casadi_model(time_averaged(self.reduced, contact_everywhere=True), self.name + "-linear")
 
     def compiled(self, warn=None) -> LoadedModel:

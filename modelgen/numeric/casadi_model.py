@@ -13,12 +13,15 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping
 
+from typing import TYPE_CHECKING
+
 import casadi as ca
 import numpy as np
-import sympy as sp
 
-from ..symbolic.reduce import ReducedModel
-from .to_casadi import SympyToCasadi
+if TYPE_CHECKING:  # SymPy is needed to build a model, not to use one
+    import sympy as sp
+
+    from ..symbolic.reduce import ReducedModel
 
 FORMS = ("scaled", "si")
 FUNCTION_ROLES = ("rhs", "jac_x", "jac_p", "jac_t", "outputs")
@@ -78,8 +81,10 @@ def c_identifier(name: str) -> str:
     return ident if not ident[0].isdigit() else f"m_{ident}"
 
 
-def build_casadi_model(reduced: ReducedModel, instance_name: str | None = None) -> CasadiModel:
+def build_casadi_model(reduced: "ReducedModel", instance_name: str | None = None) -> CasadiModel:
     """Convert a reduced model into SX functions in both forms."""
+    from .to_casadi import SympyToCasadi
+
     spec = reduced.spec
     name = instance_name or reduced.name
     prefix = c_identifier(name)
@@ -152,12 +157,14 @@ def build_casadi_model(reduced: ReducedModel, instance_name: str | None = None) 
     )
 
 
-def _scaled_equations(reduced: ReducedModel, outputs: list[sp.Expr]):
+def _scaled_equations(reduced: "ReducedModel", outputs: "list[sp.Expr]"):
     """Accelerations and outputs in tau = omega_h t, x / L, Omega / omega_h, written in SymPy.
 
     Substituting before conversion lets each term's parameter factors (now
     including the scales) form one hoistable coefficient.
     """
+    import sympy as sp
+
     spec = reduced.spec
     omega_h, length = spec.scaling.time_scale, spec.scaling.length_scale
     tau, omega_bar = sp.Symbol("tau", real=True), sp.Symbol("Omega_bar", positive=True)
