@@ -124,6 +124,114 @@ def _pair_table(model: str, helical: bool) -> ParameterTable:
     return ParameterTable(tuple(rows), model=model)
 
 
+def _lateral_pair_table() -> ParameterTable:
+    rows = [
+        positive("r1", 0.1, "m", "base radius of the pinion"),
+        positive("r2", 0.1, "m", "base radius of the gear"),
+        positive("J1", 0.09, "kg m^2", "moment of inertia of the pinion"),
+        positive("J2", 0.09, "kg m^2", "moment of inertia of the gear"),
+        positive("m1", 16.0, "kg", "mass of the pinion"),
+        positive("m2", 16.0, "kg", "mass of the gear"),
+        positive("k_mesh", 5e8, "N/m", "mean mesh stiffness"),
+        Parameter("alpha_deg", 20.0, "deg", "pressure angle", lower=0.0, lower_open=True, upper=45.0, upper_open=True),
+        nonnegative("k_bearing", 1e9, "N/m", "isotropic bearing stiffness of both gears (0: floating)"),
+        nonnegative("w", 8e-5, "m", "half backlash"),
+        Parameter("T1", 100.0, "N m", "input torque on the pinion"),
+        Parameter("kappa", 0.2, "", "stiffness variation coefficient", lower=0.0, upper=1.0, upper_open=True),
+        Parameter("phase", 0.0, "rad", "phase of the stiffness variation"),
+        *MESH_COMMON,
+        nonnegative("zeta_bearing", None, "", "damping ratio of the bearings", inherits="zeta"),
+        nonnegative("k_bearing_1", None, "N/m", "bearing stiffness of the pinion", inherits="k_bearing"),
+        nonnegative("k_bearing_2", None, "N/m", "bearing stiffness of the gear", inherits="k_bearing"),
+    ]
+    return ParameterTable(tuple(rows), model="spur-pair-lateral")
+
+
+def _two_stage_table() -> ParameterTable:
+    # Defaults: stage 1 module 3 mm (20/60 teeth), stage 2 module 4 mm (30/60), pressure angle 20 deg,
+    # steel discs 30 and 40 mm wide; a 40 mm intermediate shaft, 150 mm long.
+    rows = [Parameter(f"z{i}", z, "", f"teeth of gear {i}", kind="int", lower=1)
+            for i, z in zip(range(1, 5), (20, 60, 30, 60))]
+    rows += [positive(f"r{i}", r, "m", f"base radius of gear {i}")
+             for i, r in zip(range(1, 5), (0.028191, 0.084572, 0.056382, 0.112763))]
+    rows += [positive(f"J{i}", J, "kg m^2", f"moment of inertia of gear {i}")
+             for i, J in zip(range(1, 5), (3.0e-4, 2.43e-2, 6.4e-3, 0.102))]
+    rows += [
+        positive("k_mesh", 4.5e8, "N/m", "mean mesh stiffness"),
+        positive("k_shaft", 1.9e7, "N/m", "intermediate shaft stiffness on the twist r2 (theta_2 - theta_3)"),
+        nonnegative("w", 5e-5, "m", "half backlash"),
+        Parameter("T1", 50.0, "N m", "input torque on gear 1"),
+        Parameter("kappa", 0.2, "", "stiffness variation coefficient", lower=0.0, upper=1.0, upper_open=True),
+        *MESH_COMMON,
+    ]
+    for i in ("1", "2"):
+        rows += [
+            positive(f"k_mesh_{i}", None, "N/m", f"mean stiffness of stage {i}", inherits="k_mesh"),
+            Parameter(f"kappa_{i}", None, "", f"stiffness variation of stage {i}", inherits="kappa",
+                      lower=0.0, upper=1.0, upper_open=True),
+            nonnegative(f"w_{i}", None, "m", f"half backlash of stage {i}", inherits="w"),
+            Parameter(f"phase_{i}", 0.0, "rad", f"phase of the stiffness variation of stage {i}"),
+            nonnegative(f"zeta_mesh_{i}", None, "", f"damping ratio of stage {i}", inherits="zeta_mesh"),
+        ]
+    return ParameterTable(tuple(rows), model="two-stage-reducer")
+
+
+def _planetary_table() -> ParameterTable:
+    # Defaults: the example system of Lin and Parker (1999), I/r^2 and diameters turned into J and radii;
+    # ring torsional support 1e9 N/m on u = r theta, i.e. 1e9 r_ring^2 N m/rad.
+    angle = dict(lower=0.0, lower_open=True, upper=45.0, upper_open=True)
+    rows = [
+        Parameter("n_planets", 3, "", "number of planets, equally spaced", kind="int", lower=1),
+        Parameter("bearings", "elastic", "", "bearings: elastic (lateral motion) or rigid (centres fixed)",
+                  kind="choice", choices=("elastic", "rigid")),
+        Parameter("ring", "supported", "", "ring rotation: on its torsional support, or fixed",
+                  kind="choice", choices=("supported", "fixed")),
+        Parameter("alpha_sun_deg", 24.6, "deg", "pressure angle of the sun-planet meshes", **angle),
+        Parameter("alpha_ring_deg", 24.6, "deg", "pressure angle of the ring-planet meshes", **angle),
+        positive("m_sun", 0.4, "kg", "mass of the sun"),
+        positive("m_ring", 2.35, "kg", "mass of the ring"),
+        positive("m_carrier", 5.43, "kg", "mass of the carrier"),
+        positive("m_planet", 0.66, "kg", "mass of a planet"),
+        positive("J_sun", 0.39 * 0.0387**2, "kg m^2", "moment of inertia of the sun"),
+        positive("J_ring", 3.0 * 0.1375**2, "kg m^2", "moment of inertia of the ring"),
+        positive("J_carrier", 6.29 * 0.0884**2, "kg m^2", "moment of inertia of the carrier"),
+        positive("J_planet", 0.61 * 0.05015**2, "kg m^2", "moment of inertia of a planet"),
+        positive("r_sun", 0.0387, "m", "base radius of the sun"),
+        positive("r_ring", 0.1375, "m", "base radius of the ring"),
+        positive("r_planet", 0.05015, "m", "base radius of a planet"),
+        positive("r_carrier", 0.0884, "m", "radius of the planet centres"),
+        positive("k_sun_planet", 5e8, "N/m", "mean stiffness of the sun-planet meshes"),
+        positive("k_ring_planet", 5e8, "N/m", "mean stiffness of the ring-planet meshes"),
+        nonnegative("k_bearing_sun", 1e8, "N/m", "bearing stiffness of the sun (isotropic; 0: floating)"),
+        nonnegative("k_bearing_ring", 1e8, "N/m", "bearing stiffness of the ring (isotropic; 0: floating)"),
+        nonnegative("k_bearing_carrier", 1e8, "N/m", "bearing stiffness of the carrier (isotropic; 0: floating)"),
+        nonnegative("k_bearing_planet", 1e8, "N/m", "bearing stiffness of each planet on the carrier (isotropic)"),
+        nonnegative("k_torsion_sun", 0.0, "N m/rad", "torsional support of the sun (0: free)"),
+        nonnegative("k_torsion_ring", 1e9 * 0.1375**2, "N m/rad", "torsional support of the ring (0: free)"),
+        nonnegative("k_torsion_carrier", 0.0, "N m/rad", "torsional support of the carrier (0: free)"),
+        Parameter("z_sun", 26, "", "teeth of the sun (mesh phasing)", kind="int", lower=1),
+        Parameter("z_ring", 94, "", "teeth of the ring (mesh phasing)", kind="int", lower=1),
+        Parameter("mesh_phasing", "on", "", "planet mesh phases from the tooth counts (Parker and Lin 2004)",
+                  kind="choice", choices=("on", "off")),
+        Parameter("T_sun", 100.0, "N m", "input torque on the sun (the carrier carries the load)"),
+        nonnegative("w", 5e-5, "m", "half backlash of every mesh"),
+        Parameter("kappa", 0.2, "", "stiffness variation of every mesh", lower=0.0, upper=1.0, upper_open=True),
+        *MESH_COMMON,
+        nonnegative("zeta_bearing", None, "", "damping ratio of the bearings", inherits="zeta"),
+        nonnegative("zeta_torsion", None, "", "damping ratio of the torsional supports", inherits="zeta"),
+    ]
+    for kind in ("sun", "ring"):
+        rows += [
+            nonnegative(f"w_{kind}_planet", None, "m", f"half backlash of the {kind}-planet meshes", inherits="w"),
+            Parameter(f"kappa_{kind}_planet", None, "", f"stiffness variation of the {kind}-planet meshes",
+                      inherits="kappa", lower=0.0, upper=1.0, upper_open=True),
+            Parameter(f"phase_{kind}_planet", 0.0, "rad", f"stiffness phase of the first planet's {kind} mesh"),
+            nonnegative(f"zeta_{kind}_planet", None, "", f"damping ratio of the {kind}-planet meshes",
+                        inherits="zeta_mesh"),
+        ]
+    return ParameterTable(tuple(rows), model="planetary")
+
+
 DUFFING_TABLE = ParameterTable(
     (
         nonnegative("zeta", 0.05, "", "damping ratio"),
@@ -152,6 +260,14 @@ def _structural_suffix(values: ParameterValues, lead: str | None = None) -> str:
     return "-".join(parts)
 
 
+def _planetary_suffix(values: ParameterValues) -> str:
+    parts = [str(values["n_planets"])]
+    parts += ["rigid"] if values["bearings"] == "rigid" else []
+    parts += ["fixed-ring"] if values["ring"] == "fixed" else []
+    parts += ["unphased"] if values["mesh_phasing"] == "off" else []
+    return "-".join(parts + ([_structural_suffix(values)] if _structural_suffix(values) else []))
+
+
 BUILTIN: dict[str, ModelDefinition] = {
     d.name: d
     for d in (
@@ -167,6 +283,20 @@ BUILTIN: dict[str, ModelDefinition] = {
         ModelDefinition(
             "spur-pair", "one spur mesh, torsion only (the single-DOF clearance oscillator)",
             _pair_table("spur-pair", False), f"{_BUILD}:build_spur_pair", _structural_suffix,
+        ),
+        ModelDefinition(
+            "spur-pair-lateral", "one spur mesh, gear centres on isotropic bearings: torsion + x, y (6 DOF)",
+            _lateral_pair_table(), f"{_BUILD}:build_spur_pair_lateral", _structural_suffix,
+        ),
+        ModelDefinition(
+            "two-stage-reducer",
+            "two-stage parallel-axis reducer (1-2 | 3-4, intermediate shaft 2-3); each stage meshes at its tooth frequency",
+            _two_stage_table(), f"{_BUILD}:build_two_stage", _structural_suffix,
+        ),
+        ModelDefinition(
+            "planetary",
+            "planetary set (Lin and Parker 1999): sun, ring, carrier with x, y, rotation; N planets; bearings, phasing",
+            _planetary_table(), "modelgen.symbolic.planetary:build_planetary", _planetary_suffix,
         ),
         ModelDefinition(
             "duffing", "x'' + 2 zeta x' + x + gamma x^3 = F cos(Omega t)", DUFFING_TABLE, f"{_BUILD}:build_duffing",

@@ -28,6 +28,23 @@ class NamedExpr:
 
 
 @dataclass(frozen=True)
+class BodyCoordinates:
+    """The physical coordinates of one rigid body of a gear train (for reading mode shapes).
+
+    ``role`` is "planet", "carrier" or "gear"; ``rotation`` names the angle
+    coordinate (None if the body is held), ``radius`` turns it into the
+    displacement r*theta; ``translations`` name the centre's two coordinates
+    (none if the centre is fixed or moves with a carrier).
+    """
+
+    name: str
+    role: str
+    rotation: str | None
+    radius: sp.Expr
+    translations: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class Scaling:
     """Time and length scales of the dimensionless form.
 
@@ -75,6 +92,7 @@ class LagrangianSpec:
     definitions: tuple[tuple[sp.Expr, sp.Expr], ...] = ()
     relative_energies: tuple[sp.Expr, sp.Expr] | None = None
     notes: tuple[str, ...] = ()
+    bodies: tuple[BodyCoordinates, ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.coordinates)
@@ -171,6 +189,7 @@ class SymbolicModel:
             dissipation=expand(self.spec.dissipation),
             forces=tuple(expand(f) for f in self.spec.forces),
             outputs=tuple(replace(o, expr=expand(o.expr)) for o in self.spec.outputs),
+            relative_coordinates=tuple(replace(c, expr=expand(c.expr)) for c in self.spec.relative_coordinates),
         )
         return SymbolicModel(
             spec=spec,

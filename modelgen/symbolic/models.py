@@ -13,7 +13,7 @@ from ..params import ParameterValues
 from .derive import OMEGA, TIME, topology_to_lagrangian
 from .functions import BacklashEnergy
 from .lagrangian import LagrangianSpec, NamedExpr
-from .topology import AxialBody, Gear, Mesh, Shaft, Topology, Torque
+from .topology import AxialBody, Bearing, Gear, Mesh, Shaft, Topology, Torque
 
 
 def numeric_symbols(values: ParameterValues) -> tuple[tuple[sp.Symbol, ...], dict[str, float]]:
@@ -42,7 +42,8 @@ def _mesh(values: ParameterValues, name: str, a: str, b: str, hand: str, beta, s
     )
 
 
-def _finish(top: Topology, values: ParameterValues, notes: tuple[str, ...] = ()) -> LagrangianSpec:
+def finish(top: Topology, values: ParameterValues, notes: tuple[str, ...] = ()) -> LagrangianSpec:
+    """The Lagrangian of a topology at the model's parameter values."""
     symbols, numbers = numeric_symbols(values)
     return topology_to_lagrangian(top, symbols, numbers, notes)
 
@@ -69,7 +70,7 @@ def build_double_mesh(values: ParameterValues) -> LagrangianSpec:
         torques=(Torque("a1", s("T1"), "input"), Torque(load_gear, s("T1") * r2 / r1, "load")),
     )
     note = f"case {values['case']}: input torque T1 on a1, load torque T1*r2/r1 on {load_gear}"
-    return _finish(top, values, (note,))
+    return finish(top, values, (note,))
 
 
 def _pair(values: ParameterValues, helical: bool, name: str) -> LagrangianSpec:
@@ -94,7 +95,47 @@ def _pair(values: ParameterValues, helical: bool, name: str) -> LagrangianSpec:
         meshes=(mesh,),
         torques=(Torque("p", s("T1"), "input"), Torque("g", s("T1") * s("r2") / s("r1"), "load")),
     )
-    return _finish(top, values)
+    return finish(top, values)
+
+
+def build_spur_pair_lateral(values: ParameterValues) -> LagrangianSpec:
+    """A spur pair whose centres move on isotropic bearings (6 DOF); gear g lies along +x from pinion p."""
+    s = values.symbol
+    mesh = Mesh(
+        name="1", gear_a="p", gear_b="g", helix_angle_deg=sp.Integer(0), hand="right", stiffness=s("k_mesh"),
+        kappa=s("kappa"), stiffness_model=str(values["stiffness"]), n_fourier=int(values["n_fourier"]),
+        phase=s("phase"), half_backlash=s("w"), damping_ratio=s("zeta_mesh"), damping=str(values["mesh_damping"]),
+        coordinate="u1", pressure_angle_deg=s("alpha_deg"),
+    )
+    top = Topology(
+        name="spur-pair-lateral",
+        gears=(Gear("p", s("J1"), s("r1"), mass=s("m1")), Gear("g", s("J2"), s("r2"), mass=s("m2"))),
+        shafts=(), axial_bodies=(), meshes=(mesh,),
+        torques=(Torque("p", s("T1"), "input"), Torque("g", s("T1") * s("r2") / s("r1"), "load")),
+        bearings=(Bearing("1", "p", s("k_bearing_1"), s("zeta_bearing")),
+                  Bearing("2", "g", s("k_bearing_2"), s("zeta_bearing"))),
+    )
+    return finish(top, values)
+
+
+def build_two_stage(values: ParameterValues) -> LagrangianSpec:
+    """Two-stage parallel-axis reducer: pinion 1 drives gear 2, which shares the intermediate shaft with pinion 3,
+    which drives gear 4. The mesh frequencies follow from the tooth counts (:mod:`modelgen.symbolic.meshing`)."""
+    s = values.symbol
+    teeth = [int(values[f"z{i}"]) for i in range(1, 5)]
+    gears = tuple(Gear(str(i), s(f"J{i}"), s(f"r{i}"), teeth[i - 1]) for i in range(1, 5))
+    meshes = (_mesh(values, "1", "1", "2", "right", sp.Integer(0), "_1", "u1"),
+              _mesh(values, "2", "3", "4", "right", sp.Integer(0), "_2", "u2"))
+    # load torque balancing T1 through the train's rigid rotation: theta_4 / theta_1 = r1 r3 / (r2 r4)
+    load = -s("T1") * s("r2") * s("r4") / (s("r1") * s("r3"))
+    top = Topology(
+        name="two-stage-reducer", gears=gears,
+        shafts=(Shaft("i", "2", "3", s("k_shaft"), s("r2"), s("zeta_shaft"), coordinate="u3"),),
+        axial_bodies=(), meshes=meshes, torques=(Torque("1", s("T1"), "input"), Torque("4", load, "load")),
+    )
+    note = (f"tooth counts {teeth[0]}/{teeth[1]} and {teeth[2]}/{teeth[3]}: input torque T1 on gear 1, "
+            "load on gear 4 (balancing T1 through the base radii)")
+    return finish(top, values, (note,))
 
 
 # --------------------------------------------------------------------------- textbook models

@@ -21,11 +21,16 @@ import numpy as np
 import sympy as sp
 
 from ..errors import ModelDefinitionError
+from .blocks import block_inverse
 from .functions import NONSMOOTH_FUNCTIONS, NUMPY_MODULE
 from .lagrangian import NamedExpr, SymbolicModel
 
-KIND_PRIORITY = {"mesh": 0, "axial": 1, "shaft": 2}
+KIND_PRIORITY = {"mesh": 0, "axial": 1, "shaft": 2, "support": 3, "bearing": 4}
 RANK_TOLERANCE = 1e-9
+COLLECT_LIMIT = 8
+"""Trains with at most this many relative coordinates get their reduced equations collected into one
+coefficient per state and clearance law (the paper's form); that form grows as the square of the train,
+so larger ones keep the per-spring form y_i'' = (A_y M^-1 Q)_i - sum_k g_ik f_k(s_k, s_k')."""
 
 
 @dataclass(frozen=True)
@@ -120,7 +125,9 @@ def _relative_reduction(model: SymbolicModel) -> ReducedModel:
     if A_all.free_symbols & (set(q) | set(qd)):
         raise ModelDefinitionError(f"model '{spec.name}': relative coordinates must be linear in the coordinates")
     values = {s: spec.parameter_values[s.name] for s in spec.parameters}
-    A_num = np.array(A_all.subs(values).evalf(), dtype=float)
+    constants = _constant_definitions(spec)
+    A_num = np.array(A_all.xreplace(constants).subs(values).evalf(), dtype=float)
+    _check_elastic(spec.name, spec.relative_coordinates, A_num)
     order = [spec.relative_coordinates.index(c) for c in ordered]
     chosen = _greedy_rows(A_num, order)
     rank = len(chosen)
@@ -130,24 +137,34 @@ def _relative_reduction(model: SymbolicModel) -> ReducedModel:
     A_all = A_all.xreplace(hide)
     A_y = sp.Matrix([list(A_all.row(i)) for i in chosen])
     T = A_y.col_join(sp.Matrix([[1 if j == k else 0 for j in range(n)] for k in gauge_rows])) if gauge_rows else A_y
-    T_inv = T.inv(method="LU").applyfunc(sp.cancel)
+    T_inv = block_inverse(T)
     B, N = T_inv[:, :rank], T_inv[:, rank:]
     states = tuple(sp.Symbol(spec.relative_coordinates[i].name, real=True) for i in chosen)
     rates = tuple(sp.Symbol(f"{s.name}_dot", real=True) for s in states)
-    _check_rigid_invariance(model.expand_definitions(), np.array(N.xreplace(show).subs(values).evalf(), dtype=float), values)
 
     position = dict(zip(q, B * sp.Matrix(states)))
     velocity = dict(zip(qd, B * sp.Matrix(rates)))
     substitute = _Substitution({**position, **velocity}, states + rates)
-    mass = model.mass_matrix.applyfunc(lambda e: substitute(e.xreplace(hide)))
-    forces = model.forces.applyfunc(lambda e: substitute(e.xreplace(hide)))
-    if mass.is_diagonal():
-        accel_phys = sp.Matrix([forces[i] / mass[i, i] for i in range(n)])
+    R = (A_all * B).applyfunc(lambda e: sp.factor_terms(sp.cancel(e)))
+    if not _forces_on_relative_coordinates(model):
+        mass = model.mass_matrix.applyfunc(lambda e: substitute(e.xreplace(hide)))
+        forces = model.forces.applyfunc(lambda e: substitute(e.xreplace(hide)))
+        if mass.is_diagonal():
+            accel_phys = sp.Matrix([forces[i] / mass[i, i] for i in range(n)])
+        else:
+            accel_phys = mass.LUsolve(forces)
+        accelerations = tuple(substitute.clean(e).xreplace(show) for e in A_y * accel_phys)
+    elif len(spec.relative_coordinates) <= COLLECT_LIMIT:
+        accelerations = tuple(substitute.clean(e).xreplace(show) for e in
+                              _accelerations_per_spring(model, A_all, A_y, R, states, rates, hide, lambda f: f))
     else:
-        accel_phys = mass.LUsolve(forces)
-    accelerations = tuple(substitute.clean(e).xreplace(show) for e in A_y * accel_phys)
+        accelerations = tuple(e.xreplace(show) for e in
+                              _accelerations_per_spring(model, A_all, A_y, R, states, rates, hide, substitute.clean))
+    physical = _PhysicalModel(model, values, constants)
+    physical.check_rigid_invariance(np.array(N.xreplace(show).xreplace(constants).subs(values).evalf(), dtype=float))
+    physical.check_accelerations(accelerations, A_y.xreplace(show), B.xreplace(show), states, rates)
 
-    R = (A_all * B).applyfunc(lambda e: sp.factor_terms(sp.cancel(e)).xreplace(show))
+    R = R.applyfunc(lambda e: e.xreplace(show))
     B = B.xreplace(show)
     N = N.xreplace(show)
     coordinates, coordinate_rates, dependencies = [], [], []
@@ -158,12 +175,11 @@ def _relative_reduction(model: SymbolicModel) -> ReducedModel:
         coordinate_rates.append(NamedExpr(f"{item.name}_dot", rate, item.kind + "_rate", f"{item.unit}/s"))
         if i not in chosen:
             dependencies.append(Dependency(item.name, expr))
+    chosen_exprs = [spec.relative_coordinates[i].expr for i in chosen]
     for dep in dependencies:
         original = spec.relative_coordinates[[c.name for c in spec.relative_coordinates].index(dep.coordinate)]
-        residual = sp.simplify(original.expr - sp.Matrix([dep.expression]).subs(
-            dict(zip(states, [c.expr for c in (spec.relative_coordinates[i] for i in chosen)]))
-        )[0])
-        if residual != 0:
+        residual = original.expr - dep.expression.xreplace(dict(zip(states, chosen_exprs)))
+        if not _vanishes(residual, hide, constants, values):
             raise ModelDefinitionError(f"model '{spec.name}': dependency of {dep.coordinate} failed to verify")
     outputs = tuple(
         NamedExpr(o.name, substitute(o.expr.xreplace(hide)).xreplace(show), o.kind, o.unit, o.description, o.latex)
@@ -185,6 +201,87 @@ def _relative_reduction(model: SymbolicModel) -> ReducedModel:
         outputs=outputs,
         coordinate_rank=rank,
     )
+
+
+def _forces_on_relative_coordinates(model: SymbolicModel) -> bool:
+    """Whether every state-dependent force comes from the energies on the relative coordinates.
+
+    True for trains built from a topology: constant inertia, external forces
+    free of the state, V and D given on the relative coordinates.
+    """
+    spec = model.spec
+    state = set(spec.coordinates) | set(spec.velocities)
+    return (
+        spec.relative_energies is not None
+        and not (model.mass_matrix.free_symbols & state)
+        and not (sp.sympify(spec.kinetic).free_symbols & set(spec.coordinates))
+        and not any(sp.sympify(f).free_symbols & state for f in spec.forces)
+    )
+
+
+def _accelerations_per_spring(model, A_all, A_y, R, states, rates, hide, tidy) -> list[sp.Expr]:
+    """y'' = A_y M^-1 (Q - sum_k a_k^T f_k(s_k, s_k')), f_k the spring and damper force on s_k = R_k y.
+
+    The same equations as substituting q = B y into the physical forces, without
+    expanding those (which grows as the square of the train's size); ``tidy``
+    is applied to each spring force f_k.
+    """
+    spec = model.spec
+    potential, dissipation = (sp.sympify(e).xreplace(hide) for e in spec.relative_energies)
+    mass = model.mass_matrix.xreplace(hide)
+    inverse = sp.diag(*[1 / mass[i, i] for i in range(mass.shape[0])]) if mass.is_diagonal() else mass.inv()
+    gain = (A_y * inverse).applyfunc(sp.cancel)
+    on_relative = (gain * A_all.T).applyfunc(sp.cancel)
+    external = gain * sp.Matrix([sp.sympify(f).xreplace(hide) for f in spec.forces])
+    mapping = {}
+    for k, item in enumerate(spec.relative_coordinates):
+        expr = sum((R[k, j] * states[j] for j in range(len(states))), sp.Integer(0))
+        rate = sum((R[k, j] * rates[j] for j in range(len(states))), sp.Integer(0))
+        mapping[sp.Symbol(item.name, real=True)] = expr
+        mapping[sp.Symbol(f"{item.name}_dot", real=True)] = rate
+    forces = []
+    for item in spec.relative_coordinates:
+        s, s_dot = sp.Symbol(item.name, real=True), sp.Symbol(f"{item.name}_dot", real=True)
+        forces.append(tidy((sp.diff(potential, s) + sp.diff(dissipation, s_dot)).xreplace(mapping)))
+    return [external[i] - sum((on_relative[i, k] * f for k, f in enumerate(forces) if on_relative[i, k] != 0),
+                              sp.Integer(0))
+            for i in range(len(states))]
+
+
+def _constant_definitions(spec) -> dict:
+    """Named constants (symbols defined by parameter expressions, e.g. a planet's angle psi_p2)."""
+    return {k: v for k, v in spec.definitions if isinstance(k, sp.Symbol) and not v.has(spec.time)}
+
+
+def _check_elastic(name: str, coordinates, A_num: np.ndarray) -> None:
+    """Every relative coordinate must be able to change, and something must be elastic."""
+    for item, row in zip(coordinates, A_num):
+        if not np.any(row):
+            raise ModelDefinitionError(
+                f"model '{name}': {item.description or item.name} cannot change (every body it joins is held)"
+            )
+    if not np.any(A_num):
+        raise ModelDefinitionError(f"model '{name}': every motion is rigid, nothing elastic is left")
+
+
+def _vanishes(residual: sp.Expr, hide: dict, constants: dict, values: dict) -> bool:
+    """Exact test in rational form; failing that (identities such as sin^2 + cos^2 = 1 of the
+    hidden functions), each coefficient of the linear residual at the model's values and at two
+    nearby random parameter points."""
+    if sp.cancel(sp.expand(residual.xreplace(hide))) == 0:
+        return True
+    residual = sp.expand(residual.xreplace(constants))
+    coordinates = sorted(residual.free_symbols - set(values), key=sp.default_sort_key)
+    coefficients = [sp.diff(residual, q) for q in coordinates]
+    coefficients.append(residual.subs({q: 0 for q in coordinates}))
+    rng = np.random.default_rng(1)
+    for trial in range(3):
+        point = {s: v * (1 + 0.1 * rng.uniform(-1, 1)) if trial else v for s, v in values.items()}
+        for coefficient in coefficients:
+            number = sp.sympify(coefficient).subs(point)
+            if not number.is_number or abs(complex(number)) > 1e-9:
+                return False
+    return True
 
 
 def _placeholders(model: SymbolicModel, parameters: set) -> tuple[dict, dict]:
@@ -218,25 +315,54 @@ def _greedy_rows(matrix: np.ndarray, order: list[int], start: list[int] | None =
     return chosen
 
 
-def _check_rigid_invariance(model: SymbolicModel, N: np.ndarray, values: dict) -> None:
-    """Forces and inertia must not change along a rigid-body motion."""
-    if N.shape[1] == 0:
-        return
-    spec = model.spec
-    args = (spec.time, spec.omega, *spec.coordinates, *spec.velocities)
-    exprs = [e.subs(values) for e in list(model.forces) + list(model.mass_matrix)]
-    evaluate = sp.lambdify(args, exprs, modules=[NUMPY_MODULE, "numpy"])
-    rng = np.random.default_rng(0)
-    n = len(spec.coordinates)
-    for _ in range(3):
-        q0, v0 = rng.normal(size=n) * 1e-3, rng.normal(size=n)
-        shift = N @ rng.normal(size=N.shape[1])
-        base = np.array(evaluate(0.3, 1.7, *q0, *v0), dtype=float)
-        moved = np.array(evaluate(0.3, 1.7, *(q0 + shift), *(v0 + shift)), dtype=float)
-        if not np.allclose(base, moved, rtol=1e-9, atol=1e-9 * (np.abs(base).max() + 1)):
+class _PhysicalModel:
+    """The physical equations at the model's parameter values, evaluated numerically, for self-checks."""
+
+    def __init__(self, model: SymbolicModel, values: dict, constants: dict):
+        spec = model.spec
+        self.spec, self.values, self.constants = spec, values, constants
+        self.definitions = dict(spec.definitions)
+        self.args = (spec.time, spec.omega, *spec.coordinates, *spec.velocities)
+        exprs = [self._numeric(e) for e in list(model.forces) + list(model.mass_matrix)]
+        self.evaluate = sp.lambdify(self.args, exprs, modules=[NUMPY_MODULE, "numpy"])
+        self.n = len(spec.coordinates)
+
+    def _numeric(self, expr):
+        return sp.sympify(expr).xreplace(self.definitions).xreplace(self.constants).xreplace(self.values)
+
+    def forces_and_mass(self, t: float, omega: float, q: np.ndarray, v: np.ndarray):
+        out = np.array(self.evaluate(t, omega, *q, *v), dtype=float)
+        return out[: self.n], out[self.n:].reshape(self.n, self.n)
+
+    def check_rigid_invariance(self, N: np.ndarray) -> None:
+        """Forces and inertia must not change along a rigid-body motion."""
+        if N.shape[1] == 0:
+            return
+        rng = np.random.default_rng(0)
+        for _ in range(3):
+            q0, v0 = rng.normal(size=self.n) * 1e-3, rng.normal(size=self.n)
+            shift = N @ rng.normal(size=N.shape[1])
+            base = np.concatenate([a.ravel() for a in self.forces_and_mass(0.3, 1.7, q0, v0)])
+            moved = np.concatenate([a.ravel() for a in self.forces_and_mass(0.3, 1.7, q0 + shift, v0 + shift)])
+            if not np.allclose(base, moved, rtol=1e-9, atol=1e-9 * (np.abs(base).max() + 1)):
+                raise ModelDefinitionError(
+                    f"model '{self.spec.name}': forces change along a rigid-body motion, "
+                    "so the relative coordinates do not describe the dynamics"
+                )
+
+    def check_accelerations(self, accelerations, A_y: sp.Matrix, B: sp.Matrix, states, rates) -> None:
+        """The reduced accelerations must equal A_y M^-1 F(t, B y, B y') at a random state."""
+        rng = np.random.default_rng(2)
+        y, y_dot = rng.normal(size=len(states)) * 1e-4, rng.normal(size=len(states))
+        B_num = np.array(self._numeric(B).evalf(), dtype=float)
+        forces, mass = self.forces_and_mass(0.37, 1.3, B_num @ y, B_num @ y_dot)
+        expected = np.array(self._numeric(A_y).evalf(), dtype=float) @ np.linalg.solve(mass, forces)
+        reduced = sp.lambdify((self.spec.time, self.spec.omega, *states, *rates),
+                              [self._numeric(a) for a in accelerations], modules=[NUMPY_MODULE, "numpy"])
+        got = np.array(reduced(0.37, 1.3, *y, *y_dot), dtype=float)
+        if not np.allclose(got, expected, rtol=1e-8, atol=1e-8 * (np.abs(expected).max() + 1)):
             raise ModelDefinitionError(
-                f"model '{spec.name}': forces change along a rigid-body motion, "
-                "so the relative coordinates do not describe the dynamics"
+                f"model '{self.spec.name}': the reduced equations do not reproduce the physical ones"
             )
 
 
@@ -303,27 +429,31 @@ def time_averaged(reduced: ReducedModel, contact_everywhere: bool = False) -> Re
         symbolic=reduced.symbolic.expand_definitions(),
         accelerations=tuple(transform(a) for a in reduced.accelerations),
         outputs=tuple(replace(o, expr=transform(o.expr)) for o in reduced.outputs),
+        coordinates=tuple(replace(c, expr=transform(c.expr)) for c in reduced.coordinates),
+        coordinate_rates=tuple(replace(c, expr=transform(c.expr)) for c in reduced.coordinate_rates),
     )
 
 
 def _average_over_time(expr: sp.Expr, time: sp.Symbol, model: str) -> sp.Expr:
-    """Period average of an expression affine in the harmonics of the excitation."""
+    """Period average of an expression affine in the harmonics of the excitation.
+
+    Each harmonic sin/cos(a Omega t + b) has zero mean, so where the expression
+    is affine in them (no derivative with respect to one still contains one)
+    the average is the expression with every harmonic set to zero.
+    """
     if not expr.has(time):
         return expr
     harmonics = sorted(
         (a for a in expr.atoms(sp.sin, sp.cos) if a.has(time)), key=sp.default_sort_key
     )
     marks = {h: sp.Dummy(f"h{i}") for i, h in enumerate(harmonics)}
-    marked = sp.expand(expr.xreplace(marks))
-    average = sp.Integer(0)
-    for term in sp.Add.make_args(marked):
-        degree = sum(sp.degree(term, m) for m in marks.values() if term.has(m))
-        if degree == 0:
-            average += term
-        elif degree > 1:
+    marked = expr.xreplace(marks)
+    for harmonic, mark in marks.items():
+        if sp.diff(marked, mark).has(*marks.values()):
             raise ModelDefinitionError(
-                f"model '{model}': cannot average a product of excitation harmonics ({term.xreplace({v: k for k, v in marks.items()})})"
+                f"model '{model}': cannot average a product of excitation harmonics (with {harmonic})"
             )
+    average = marked.xreplace({mark: 0 for mark in marks.values()})
     if average.has(time):
         raise ModelDefinitionError(f"model '{model}': time enters other than through harmonics of Omega t")
     return average

@@ -1,12 +1,18 @@
-"""Gear-train topology: gears, shafts, axial bodies, meshes and torques.
+"""Gear-train topology: gears, carriers, shafts, axial bodies, bearings, supports, meshes, torques.
 
 Numeric fields are SymPy expressions (usually parameter symbols) so that the
 derived equations stay symbolic in every parameter.
 
 Sign conventions (those of the paper): each gear's rotation is positive in the
-same sense for every gear (clockwise seen from one side), so in an external mesh
-a positive rotation of either gear compresses the teeth; mesh deflections, shaft
-twists and axial displacements are positive in the spring-compression direction.
+same sense for every gear (counter-clockwise seen from the front), so in an
+external mesh a positive rotation of either gear compresses the teeth; mesh
+deflections, shaft twists and axial displacements are positive in the
+spring-compression direction. Lateral motion, internal meshes and the lines
+of action are described in :mod:`modelgen.symbolic.geometry`.
+
+A gear (or carrier) moves laterally (x, y of its centre) exactly when it has a
+:class:`Bearing`; without one its centre is fixed to the ground or, for a planet,
+to its carrier. A :class:`Support` is a torsional spring to the ground.
 """
 
 from __future__ import annotations
@@ -23,14 +29,36 @@ StiffnessModel = Literal["sine", "square"]
 MeshDamping = Literal["viscous", "contact"]
 
 
+GearKind = Literal["external", "internal", "carrier"]
+Flank = Literal["positive", "negative"]
+
+
 @dataclass(frozen=True)
 class Gear:
-    """A rigid gear with one rotational coordinate."""
+    """A rigid rotating body: an external gear, an internal (ring) gear or a planet carrier.
+
+    ``base_radius`` is the base-circle radius of a gear; for a carrier it is the
+    reference radius of its rotation coordinate (usually the planet-centre
+    circle). ``mass`` is needed when the centre moves (a bearing, or a planet).
+    A planet names its ``carrier``, its position angle ``angle_deg`` on it and
+    its ``orbit_radius`` (centre distance from the carrier axis). A ``fixed``
+    body is held against rotation (no rotational coordinate).
+    """
 
     name: str
     inertia: sp.Expr
     base_radius: sp.Expr
     teeth: int | None = None
+    kind: GearKind = "external"
+    mass: sp.Expr | None = None
+    carrier: str | None = None
+    angle_deg: sp.Expr | None = None
+    orbit_radius: sp.Expr | None = None
+    fixed: bool = False
+
+    @property
+    def is_planet(self) -> bool:
+        return self.carrier is not None
 
 
 @dataclass(frozen=True)
@@ -64,12 +92,51 @@ class AxialBody:
 
 
 @dataclass(frozen=True)
-class Mesh:
-    """An external gear mesh with time-varying stiffness and backlash.
+class Bearing:
+    """An isotropic radial bearing: spring and damper between a body's centre and its mount.
 
-    Stiffness ``k(t) = k_m (1 + kappa s(Omega t + phase))`` where ``s`` is a unit
-    sine or the N-term Fourier series of a unit square wave.
-    ``hand`` is the helix hand of ``gear_a`` (``gear_b`` has the other hand).
+    The mount is the ground (``to`` is None), the body's carrier (a planet
+    bearing, at the planet's position on the carrier) or another body with a
+    bearing of its own (concentric). A zero stiffness leaves the centre free
+    (a floating member) but keeps its lateral coordinates.
+    """
+
+    name: str
+    body: str
+    stiffness: sp.Expr
+    damping_ratio: sp.Expr
+    to: str | None = None
+
+
+@dataclass(frozen=True)
+class Support:
+    """A torsional spring (N m/rad) and damper from a body's rotation to the ground.
+
+    Its relative coordinate is ``u = r theta`` with ``r`` the body's base (or
+    carrier reference) radius. A zero stiffness is no spring: the rotation stays
+    free and the rank analysis reports it as a rigid-body mode.
+    """
+
+    name: str
+    body: str
+    stiffness: sp.Expr
+    damping_ratio: sp.Expr
+    coordinate: str = ""
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A gear mesh (external, or internal when one gear is a ring) with time-varying stiffness and backlash.
+
+    Stiffness ``k(t) = k_m (1 + kappa s(harmonic Omega t + phase))`` where ``s``
+    is a unit sine or the N-term Fourier series of a unit square wave;
+    ``harmonic`` None derives the multiple of the base frequency Omega from the
+    tooth counts (1 when they do not fix it). ``hand`` is the helix hand of
+    ``gear_a`` (``gear_b`` has the other hand). ``flank`` chooses the line of
+    action: "positive" is the flank that a positive rotation of ``gear_a``
+    compresses. ``pressure_angle_deg`` and ``direction_deg`` (angle of the line
+    from gear a's centre to gear b's) matter only where centres move; None
+    derives the direction from a planet's position angle (else 0).
     """
 
     name: str
@@ -86,6 +153,10 @@ class Mesh:
     damping_ratio: sp.Expr
     damping: MeshDamping = "viscous"
     coordinate: str = ""
+    pressure_angle_deg: sp.Expr | None = None
+    direction_deg: sp.Expr | None = None
+    flank: Flank = "positive"
+    harmonic: int | None = None
 
 
 @dataclass(frozen=True)
@@ -99,7 +170,12 @@ class Torque:
 
 @dataclass(frozen=True)
 class Topology:
-    """A complete gear-train description."""
+    """A complete gear-train description.
+
+    ``mesh_phasing`` derives the stiffness phase of each planet's meshes from
+    the tooth counts of the sun and ring and the planet's position angle
+    (Parker and Lin 2004); off, every planet's meshes vary in phase.
+    """
 
     name: str
     gears: tuple[Gear, ...]
@@ -107,6 +183,9 @@ class Topology:
     axial_bodies: tuple[AxialBody, ...]
     meshes: tuple[Mesh, ...]
     torques: tuple[Torque, ...]
+    bearings: tuple[Bearing, ...] = ()
+    supports: tuple[Support, ...] = ()
+    mesh_phasing: bool = True
 
     def gear(self, name: str) -> Gear:
         for gear in self.gears:
@@ -114,10 +193,12 @@ class Topology:
                 return gear
         raise ModelDefinitionError(f"topology '{self.name}': unknown gear '{name}'")
 
-    def coordinate_of(self, element: "Mesh | Shaft | AxialBody") -> str:
-        """Name of the relative coordinate an element defines (u_<mesh>, u_<shaft>, z_<body>)."""
+    def coordinate_of(self, element: "Mesh | Shaft | AxialBody | Support") -> str:
+        """Name of the relative coordinate an element defines (u_<mesh>, u_<shaft>, z_<body>, u_<body>)."""
         if element.coordinate:
             return element.coordinate
+        if isinstance(element, Support):
+            return f"u_{element.body}"
         prefix = "z" if isinstance(element, AxialBody) else "u"
         return f"{prefix}_{element.name}"
 
@@ -126,6 +207,15 @@ class Topology:
             if gear in body.gears:
                 return body
         return None
+
+    def bearing_of(self, body: str) -> Bearing | None:
+        for bearing in self.bearings:
+            if bearing.body == body:
+                return bearing
+        return None
+
+    def planets_of(self, carrier: str) -> tuple[Gear, ...]:
+        return tuple(g for g in self.gears if g.carrier == carrier)
 
     def validate(self, values: dict[sp.Symbol, float]) -> None:
         """Check structure and, with numeric ``values`` for the symbols, physical ranges."""
@@ -142,7 +232,8 @@ def _validate_structure(top: Topology) -> None:
     names = [g.name for g in top.gears]
     if len(set(names)) != len(names):
         raise ModelDefinitionError(f"{where}: duplicate gear names")
-    for kind, elements in (("shaft", top.shafts), ("axial body", top.axial_bodies), ("mesh", top.meshes)):
+    for kind, elements in (("shaft", top.shafts), ("axial body", top.axial_bodies), ("mesh", top.meshes),
+                           ("bearing", top.bearings), ("support", top.supports)):
         element_names = [e.name for e in elements]
         if len(set(element_names)) != len(element_names):
             raise ModelDefinitionError(f"{where}: duplicate {kind} names")
@@ -152,6 +243,7 @@ def _validate_structure(top: Topology) -> None:
         if gear not in known:
             raise ModelDefinitionError(f"{where}: {owner} names unknown gear '{gear}'")
 
+    _validate_bodies(top, where)
     for shaft in top.shafts:
         check_gear(shaft.gear_a, f"shaft '{shaft.name}'")
         check_gear(shaft.gear_b, f"shaft '{shaft.name}'")
@@ -162,18 +254,7 @@ def _validate_structure(top: Topology) -> None:
         check_gear(mesh.gear_b, f"mesh '{mesh.name}'")
         if mesh.gear_a == mesh.gear_b:
             raise ModelDefinitionError(f"{where}: mesh '{mesh.name}' meshes gear '{mesh.gear_a}' with itself")
-        if mesh.hand not in ("right", "left"):
-            raise ModelDefinitionError(f"{where}: mesh '{mesh.name}': hand must be 'right' or 'left'")
-        if mesh.stiffness_model not in ("sine", "square"):
-            raise ModelDefinitionError(
-                f"{where}: mesh '{mesh.name}': stiffness model must be 'sine' or 'square'"
-            )
-        if mesh.damping not in ("viscous", "contact"):
-            raise ModelDefinitionError(
-                f"{where}: mesh '{mesh.name}': damping must be 'viscous' or 'contact'"
-            )
-        if int(mesh.n_fourier) < 1:
-            raise ModelDefinitionError(f"{where}: mesh '{mesh.name}': n_fourier must be >= 1")
+        _validate_mesh_options(top, mesh, where)
     seen_on_body: dict[str, str] = {}
     for body in top.axial_bodies:
         if not body.gears:
@@ -185,14 +266,98 @@ def _validate_structure(top: Topology) -> None:
                     f"{where}: gear '{gear}' is on axial bodies '{seen_on_body[gear]}' and '{body.name}'"
                 )
             seen_on_body[gear] = body.name
+    _validate_mounts(top, where)
     for torque in top.torques:
         check_gear(torque.gear, "a torque")
+        if top.gear(torque.gear).fixed:
+            raise ModelDefinitionError(f"{where}: a torque acts on '{torque.gear}', which is held against rotation")
     _check_connected(top)
+
+
+def _validate_bodies(top: Topology, where: str) -> None:
+    for gear in top.gears:
+        if gear.kind not in ("external", "internal", "carrier"):
+            raise ModelDefinitionError(
+                f"{where}: gear '{gear.name}': kind must be 'external', 'internal' or 'carrier', got '{gear.kind}'"
+            )
+        if gear.teeth is not None and int(gear.teeth) < 1:
+            raise ModelDefinitionError(f"{where}: gear '{gear.name}': teeth must be a positive integer")
+        if gear.carrier is None:
+            if gear.angle_deg is not None or gear.orbit_radius is not None:
+                raise ModelDefinitionError(
+                    f"{where}: gear '{gear.name}' has a position on a carrier but no carrier (a planet needs one)"
+                )
+            continue
+        if gear.carrier not in {g.name for g in top.gears}:
+            raise ModelDefinitionError(f"{where}: planet '{gear.name}' names unknown carrier '{gear.carrier}'")
+        if top.gear(gear.carrier).kind != "carrier":
+            raise ModelDefinitionError(f"{where}: planet '{gear.name}': '{gear.carrier}' is not a carrier")
+        if gear.kind != "external":
+            raise ModelDefinitionError(f"{where}: planet '{gear.name}' must be an external gear")
+        if gear.angle_deg is None or gear.orbit_radius is None:
+            raise ModelDefinitionError(f"{where}: planet '{gear.name}' needs a position angle and an orbit radius")
+
+
+def _validate_mesh_options(top: Topology, mesh: Mesh, where: str) -> None:
+    if mesh.hand not in ("right", "left"):
+        raise ModelDefinitionError(f"{where}: mesh '{mesh.name}': hand must be 'right' or 'left'")
+    if mesh.stiffness_model not in ("sine", "square"):
+        raise ModelDefinitionError(f"{where}: mesh '{mesh.name}': stiffness model must be 'sine' or 'square'")
+    if mesh.damping not in ("viscous", "contact"):
+        raise ModelDefinitionError(f"{where}: mesh '{mesh.name}': damping must be 'viscous' or 'contact'")
+    if mesh.flank not in ("positive", "negative"):
+        raise ModelDefinitionError(f"{where}: mesh '{mesh.name}': flank must be 'positive' or 'negative'")
+    if int(mesh.n_fourier) < 1:
+        raise ModelDefinitionError(f"{where}: mesh '{mesh.name}': n_fourier must be >= 1")
+    if mesh.harmonic is not None and int(mesh.harmonic) < 1:
+        raise ModelDefinitionError(f"{where}: mesh '{mesh.name}': harmonic must be a positive integer")
+    a, b = top.gear(mesh.gear_a), top.gear(mesh.gear_b)
+    for gear in (a, b):
+        if gear.kind == "carrier":
+            raise ModelDefinitionError(f"{where}: mesh '{mesh.name}': '{gear.name}' is a carrier and has no teeth")
+    if a.kind == "internal" and b.kind == "internal":
+        raise ModelDefinitionError(f"{where}: mesh '{mesh.name}' pairs two internal gears")
+    if a.fixed and b.fixed and not (top.bearing_of(a.name) or top.bearing_of(b.name) or a.is_planet or b.is_planet):
+        raise ModelDefinitionError(f"{where}: mesh '{mesh.name}' cannot deflect: both gears are held")
+    if a.is_planet and b.is_planet and mesh.direction_deg is None:
+        raise ModelDefinitionError(f"{where}: mesh '{mesh.name}' between two planets needs direction_deg")
+
+
+def _validate_mounts(top: Topology, where: str) -> None:
+    known = {g.name for g in top.gears}
+    for bearing in top.bearings:
+        label = f"{where}: bearing '{bearing.name}'"
+        if bearing.body not in known:
+            raise ModelDefinitionError(f"{label} names unknown body '{bearing.body}'")
+        if bearing.to is not None and bearing.to not in known:
+            raise ModelDefinitionError(f"{label} is mounted on unknown body '{bearing.to}'")
+        body = top.gear(bearing.body)
+        if bearing.to == bearing.body:
+            raise ModelDefinitionError(f"{label} mounts '{bearing.body}' on itself")
+        if sum(1 for other in top.bearings if other.body == bearing.body) > 1:
+            raise ModelDefinitionError(f"{where}: body '{bearing.body}' has more than one bearing")
+        if body.is_planet and bearing.to != body.carrier:
+            raise ModelDefinitionError(f"{label}: planet '{body.name}' must be mounted on its carrier '{body.carrier}'")
+        if bearing.to is not None and top.gear(bearing.to).kind == "carrier" and not body.is_planet:
+            raise ModelDefinitionError(
+                f"{label}: '{body.name}' is mounted on carrier '{bearing.to}' but is not a planet of it "
+                "(give its carrier and position angle)"
+            )
+        if bearing.to is not None and top.gear(bearing.to).kind != "carrier" and top.bearing_of(bearing.to) is None:
+            raise ModelDefinitionError(f"{label}: '{bearing.to}' has no bearing, so it cannot carry one")
+    for support in top.supports:
+        if support.body not in known:
+            raise ModelDefinitionError(f"{where}: support '{support.name}' names unknown body '{support.body}'")
+        if top.gear(support.body).fixed:
+            raise ModelDefinitionError(f"{where}: support '{support.name}': '{support.body}' is already held")
 
 
 def _check_connected(top: Topology) -> None:
     links: dict[str, set[str]] = {g.name: set() for g in top.gears}
-    for a, b in [(s.gear_a, s.gear_b) for s in top.shafts] + [(m.gear_a, m.gear_b) for m in top.meshes]:
+    pairs = [(s.gear_a, s.gear_b) for s in top.shafts] + [(m.gear_a, m.gear_b) for m in top.meshes]
+    pairs += [(g.name, g.carrier) for g in top.gears if g.carrier is not None]
+    pairs += [(b.body, b.to) for b in top.bearings if b.to is not None]
+    for a, b in pairs:
         links[a].add(b)
         links[b].add(a)
     start = top.gears[0].name
@@ -217,16 +382,31 @@ def _numeric(expr: sp.Expr, values: dict[sp.Symbol, float], what: str) -> float:
     return float(value)
 
 
+def numeric_value(expr: sp.Expr, values: dict[sp.Symbol, float], what: str) -> float:
+    """The value of a field at the given parameter values (undeclared symbols are an error)."""
+    return _numeric(expr, values, what)
+
+
 def _validate_values(top: Topology, values: dict[sp.Symbol, float]) -> None:
-    def require(expr, what: str, strictly: bool = True) -> None:
+    def require(expr, what: str, strictly: bool = True) -> float:
         number = _numeric(expr, values, what)
         if (strictly and number <= 0) or (not strictly and number < 0):
             relation = "positive" if strictly else "non-negative"
             raise ModelDefinitionError(f"{what} must be {relation}, got {number:g}")
+        return number
 
+    radius = {}
     for gear in top.gears:
         require(gear.inertia, f"inertia of gear '{gear.name}'")
-        require(gear.base_radius, f"base radius of gear '{gear.name}'")
+        radius[gear.name] = require(gear.base_radius, f"base radius of gear '{gear.name}'")
+        moves = gear.is_planet or top.bearing_of(gear.name) is not None
+        if moves and gear.mass is None:
+            raise ModelDefinitionError(f"gear '{gear.name}' moves laterally and needs a mass")
+        if gear.mass is not None:
+            require(gear.mass, f"mass of gear '{gear.name}'")
+        if gear.is_planet:
+            require(gear.orbit_radius, f"orbit radius of planet '{gear.name}'")
+    _check_planet_angles(top, values)
     for shaft in top.shafts:
         require(shaft.stiffness, f"stiffness of shaft '{shaft.name}'")
         require(shaft.radius, f"radius of shaft '{shaft.name}'")
@@ -235,6 +415,12 @@ def _validate_values(top: Topology, values: dict[sp.Symbol, float]) -> None:
         require(body.mass, f"mass of axial body '{body.name}'")
         require(body.stiffness, f"axial stiffness of body '{body.name}'")
         require(body.damping_ratio, f"damping ratio of axial body '{body.name}'", strictly=False)
+    for bearing in top.bearings:
+        require(bearing.stiffness, f"stiffness of bearing '{bearing.name}'", strictly=False)
+        require(bearing.damping_ratio, f"damping ratio of bearing '{bearing.name}'", strictly=False)
+    for support in top.supports:
+        require(support.stiffness, f"stiffness of support '{support.name}'", strictly=False)
+        require(support.damping_ratio, f"damping ratio of support '{support.name}'", strictly=False)
     for mesh in top.meshes:
         require(mesh.stiffness, f"stiffness of mesh '{mesh.name}'")
         require(mesh.half_backlash, f"half backlash of mesh '{mesh.name}'", strictly=False)
@@ -244,8 +430,38 @@ def _validate_values(top: Topology, values: dict[sp.Symbol, float]) -> None:
             raise ModelDefinitionError(
                 f"helix angle of mesh '{mesh.name}' must be in [0, 90) degrees, got {beta:g}"
             )
+        if mesh.pressure_angle_deg is not None:
+            alpha = _numeric(mesh.pressure_angle_deg, values, f"pressure angle of mesh '{mesh.name}'")
+            if not 0.0 < alpha < 45.0:
+                raise ModelDefinitionError(
+                    f"pressure angle of mesh '{mesh.name}' must be in (0, 45) degrees, got {alpha:g}"
+                )
         kappa = _numeric(mesh.kappa, values, f"kappa of mesh '{mesh.name}'")
         if not 0.0 <= kappa < 1.0:
             raise ModelDefinitionError(
                 f"stiffness variation kappa of mesh '{mesh.name}' must be in [0, 1), got {kappa:g}"
             )
+        a, b = top.gear(mesh.gear_a), top.gear(mesh.gear_b)
+        if "internal" in (a.kind, b.kind):
+            ring, other = (a, b) if a.kind == "internal" else (b, a)
+            if radius[other.name] >= radius[ring.name]:
+                raise ModelDefinitionError(
+                    f"ring mesh '{mesh.name}': gear '{other.name}' (base radius {radius[other.name]:g} m) "
+                    f"does not fit inside ring '{ring.name}' (base radius {radius[ring.name]:g} m)"
+                )
+
+
+def _check_planet_angles(top: Topology, values: dict[sp.Symbol, float]) -> None:
+    """Planets of one carrier must sit at distinct position angles."""
+    for carrier in (g for g in top.gears if g.kind == "carrier"):
+        seen: list[tuple[float, str]] = []
+        for planet in top.planets_of(carrier.name):
+            angle = _numeric(planet.angle_deg, values, f"position angle of planet '{planet.name}'") % 360.0
+            for other_angle, other in seen:
+                gap = abs(angle - other_angle) % 360.0
+                if min(gap, 360.0 - gap) < 1e-9:
+                    raise ModelDefinitionError(
+                        f"planets '{other}' and '{planet.name}' of carrier '{carrier.name}' sit at the same "
+                        f"position angle ({angle:g} deg)"
+                    )
+            seen.append((angle, planet.name))
