@@ -113,6 +113,8 @@ def modes_data(model: Model, result: ModesResult) -> dict:
     return {
         "model": model.name,
         "frequencies_hz": [float(f) for f in result.frequencies_hz],
+        "multiplicities": list(result.multiplicities),
+        "mode_types": list(result.mode_types) if result.mode_types else [None] * len(result.frequencies_hz),
         "damping_ratios": [float(z) for z in result.damping_ratios],
         "rigid_body_modes": result.rigid_body_modes,
         "mode_shapes": [
@@ -124,15 +126,23 @@ def modes_data(model: Model, result: ModesResult) -> dict:
 
 def modes_text(model: Model, result: ModesResult) -> str:
     names = result.coordinate_names
+    typed = bool(result.mode_types)
     lines = [
         f"model {model.name}: natural modes, linearised about the static equilibrium "
         "(meshes in contact, mean stiffness)",
         f"rigid-body modes excluded: {result.rigid_body_modes}",
-        "",
-        f"{'mode':>4} {'f [Hz]':>12} {'zeta':>8}  shape (max |entry| = 1): " + " ".join(f"{n:>7}" for n in names),
     ]
-    for k, (f, z, shape) in enumerate(zip(result.frequencies_hz, result.damping_ratios, result.shapes), 1):
-        lines.append(f"{k:>4} {f:12.3f} {z:8.4f}  {'':26}" + " ".join(f"{v:7.3f}" for v in shape))
+    if typed:
+        lines.append("types (Lin and Parker 1999): " + ", ".join(
+            f"{kind} {sum(1 for t in result.mode_types if t == kind)}"
+            for kind in ("rotational", "translational", "planet", "mixed") if kind in result.mode_types))
+    head = f"{'mode':>4} {'f [Hz]':>12} {'mult':>4} " + (f"{'type':<13} " if typed else "") + f"{'zeta':>8}"
+    lines += ["", f"{head}  shape (max |entry| = 1): " + " ".join(f"{n:>7}" for n in names)]
+    types = result.mode_types or (None,) * len(result.frequencies_hz)
+    rows = zip(result.frequencies_hz, result.multiplicities, types, result.damping_ratios, result.shapes)
+    for k, (f, mult, kind, z, shape) in enumerate(rows, 1):
+        row = f"{k:>4} {f:12.3f} {mult:>4} " + (f"{kind:<13} " if typed else "") + f"{z:8.4f}"
+        lines.append(f"{row}  {'':26}" + " ".join(f"{v:7.3f}" for v in shape))
     return "\n".join(lines)
 
 

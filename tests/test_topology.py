@@ -330,10 +330,10 @@ def test_unknown_field(tmp_path):
 
 
 def test_unknown_section(tmp_path):
-    text = SPUR_TOML.format(**SPUR, T2=1.0) + '\n[[bearing]]\nname = "b"\n'
+    text = SPUR_TOML.format(**SPUR, T2=1.0) + '\n[[clutch]]\nname = "b"\n'
     with pytest.raises(ModelDefinitionError) as excinfo:
         load_model(str(spur_file(tmp_path, text)))
-    assert_one_line_error(excinfo, "unknown section", "bearing")
+    assert_one_line_error(excinfo, "unknown section", "clutch")
 
 
 def test_missing_required_field(tmp_path):

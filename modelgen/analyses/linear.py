@@ -2,19 +2,37 @@
 
 Static mesh forces and load share (the equilibrium itself lives with the model,
 :mod:`modelgen.equilibrium`), natural frequencies and mode shapes of the
-time-averaged, in-contact model.
+time-averaged, in-contact model, and for planetary sets the type of each mode.
+
+Mode types of a planetary set (Lin and Parker, J. Vib. Acoust. 121, 1999),
+read from the physical mode shape (mass-orthogonal to the rigid-body modes,
+rotations as r*theta):
+
+- rotational: the central members (sun, ring, carrier) only rotate and every
+  planet moves alike in its own frame;
+- translational: the central members only translate;
+- planet: the central members do not move.
+
+With equally spaced planets rotational modes are single, translational modes
+come in degenerate pairs and planet modes have multiplicity N - 3; a shape
+that fits none of the three (unequal spacing, N < 3) is "mixed".
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..equilibrium import StaticResult, coordinate_outputs, split, static_equilibrium
+from typing import TYPE_CHECKING
+
 from ..errors import SolveError
 from ..numeric.codegen import LoadedModel, virtual_machine
 from ..pipeline import Model
+
+if TYPE_CHECKING:  # SymPy only where a model is derived
+    from ..symbolic.lagrangian import BodyCoordinates
 
 __all__ = ["ModesResult", "StaticResult", "modes", "natural_modes", "static_equilibrium", "statics"]
 
@@ -28,6 +46,9 @@ class ModesResult:
     shapes: np.ndarray  # (n_modes, n_coordinates), each row scaled to max |entry| = 1
     coordinate_names: tuple[str, ...]
     rigid_body_modes: int
+    multiplicities: tuple[int, ...] = ()
+    mode_types: tuple[str | None, ...] = ()
+    vectors: np.ndarray | None = None  # (n_modes, n_states): eigenvectors in the independent coordinates (SI)
 
 
 def linear_models(model: Model) -> tuple[LoadedModel, LoadedModel]:
@@ -43,12 +64,71 @@ def statics(model: Model) -> StaticResult:
     return model.static()
 
 
+MULTIPLICITY_TOLERANCE = 1e-6  # relative: frequencies this close count as one repeated frequency
+SHAPE_TOLERANCE = 1e-5  # relative to the shape's norm: parts this small count as zero
+
+
 def modes(model: Model, static: StaticResult | None = None) -> "ModesResult":
-    """Natural frequencies and mode shapes about the static equilibrium."""
+    """Natural frequencies and mode shapes about the static equilibrium (types for a planetary set)."""
     _, linear = linear_models(model)
     p = linear.model.parameter_vector(0.0)
-    static = static if static is not None else model.static()
-    return natural_modes(linear, p, len(model.reduced.rigid_body_modes), about=static.state)
+    if static is None:
+        try:
+            static = model.static()
+        except SolveError:  # no equilibrium (a driven rigid-body mode): the in-contact model is affine anyway
+            static = None
+    result = natural_modes(linear, p, len(model.reduced.rigid_body_modes),
+                           about=static.state if static is not None else None)
+    bodies = model.spec.bodies
+    if any(b.role == "planet" for b in bodies):
+        result = replace(result, mode_types=planetary_mode_types(model, result.vectors, bodies))
+    return result
+
+
+def planetary_mode_types(model: Model, vectors: np.ndarray, bodies: "tuple[BodyCoordinates, ...]") -> tuple[str, ...]:
+    """Rotational, translational, planet or mixed for each mode (module docstring)."""
+    B, N, M = model.reduced.numeric_maps()
+    names = [q.name for q in model.spec.coordinates]
+    values = {s: model.spec.parameter_values[s.name] for s in model.spec.parameters}
+    types = []
+    for y in vectors:
+        q = B @ y
+        if N.shape[1]:
+            q = q - N @ np.linalg.solve(N.T @ M @ N, N.T @ M @ q)
+        parts = {b.name: _body_motion(b, q, names, values) for b in bodies}
+        scale = np.linalg.norm(np.concatenate([v for pair in parts.values() for v in pair])) * SHAPE_TOLERANCE
+        central = [parts[b.name] for b in bodies if b.role != "planet"]
+        planets = [np.concatenate(parts[b.name]) for b in bodies if b.role == "planet"]
+        rotates = any(np.linalg.norm(r) > scale for r, _ in central)
+        translates = any(np.linalg.norm(t) > scale for _, t in central)
+        alike = all(np.linalg.norm(v - planets[0]) <= scale for v in planets)
+        if not rotates and not translates:
+            types.append("planet")
+        elif not translates and alike:
+            types.append("rotational")
+        elif not rotates:
+            types.append("translational")
+        else:
+            types.append("mixed")
+    return tuple(types)
+
+
+def _body_motion(body: "BodyCoordinates", q: np.ndarray, names: list[str], values: dict) -> tuple[np.ndarray, np.ndarray]:
+    """(rotation as r*theta, translations) of one body in a physical shape."""
+    rotation = np.zeros(1)
+    if body.rotation is not None:
+        rotation = np.array([float(body.radius.xreplace(values)) * q[names.index(body.rotation)]])
+    translation = np.array([q[names.index(t)] for t in body.translations])
+    return rotation, translation
+
+
+def multiplicities(frequencies: np.ndarray) -> tuple[int, ...]:
+    """For each frequency, how many frequencies (itself included) coincide with it."""
+    counts = []
+    for f in frequencies:
+        close = np.abs(frequencies - f) <= MULTIPLICITY_TOLERANCE * max(abs(f), 1e-12)
+        counts.append(int(np.count_nonzero(close)))
+    return tuple(counts)
 
 
 def natural_modes(linear: LoadedModel, p: np.ndarray, rigid_body_modes: int = 0,
@@ -96,4 +176,6 @@ def natural_modes(linear: LoadedModel, p: np.ndarray, rigid_body_modes: int = 0,
         shapes=np.array(shapes),
         coordinate_names=names,
         rigid_body_modes=rigid_body_modes,
+        multiplicities=multiplicities(frequencies),
+        vectors=vectors.T.copy(),
     )

@@ -173,8 +173,11 @@ class SymbolicModel:
             rows.append(sp.Eq(lhs, spec.forces[i]))
         return rows
 
-    def expand_definitions(self) -> "SymbolicModel":
-        """The same model with every named coefficient (c_u1, k_u1(t)...) written out."""
+    def expand_definitions(self, tidy: bool = True) -> "SymbolicModel":
+        """The same model with every named coefficient (c_u1, k_u1(t)...) written out.
+
+        ``tidy`` collects the forces by the clearance laws for reading (slow for large trains).
+        """
         if not self.spec.definitions:
             return self
         mapping = dict(self.spec.definitions)
@@ -195,7 +198,7 @@ class SymbolicModel:
             spec=spec,
             accelerations=self.accelerations,
             mass_matrix=self.mass_matrix.applyfunc(expand),
-            forces=self.forces.applyfunc(lambda e: _tidy(expand(e))),
+            forces=self.forces.applyfunc(lambda e: _tidy(expand(e)) if tidy else expand(e)),
         )
 
 

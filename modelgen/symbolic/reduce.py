@@ -76,6 +76,19 @@ class ReducedModel:
     def dimension(self) -> int:
         return len(self.states)
 
+    def numeric_maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """B (q = B y + N phi), N (rigid-body modes as columns) and the mass matrix M, at the model's values."""
+        spec = self.spec
+        values = {s: spec.parameter_values[s.name] for s in spec.parameters}
+        constants = _constant_definitions(spec)
+
+        def number(matrix: sp.Matrix) -> np.ndarray:
+            return np.array(matrix.xreplace(constants).xreplace(values).evalf(), dtype=float)
+
+        n = len(spec.coordinates)
+        rigid = sp.Matrix([list(m) for m in self.rigid_body_modes]).T if self.rigid_body_modes else sp.zeros(n, 0)
+        return number(self.physical_map), number(rigid), number(self.symbolic.mass_matrix)
+
 
 def reduce(model: SymbolicModel) -> ReducedModel:
     """Choose independent coordinates and write the equations in them."""
@@ -426,7 +439,7 @@ def time_averaged(reduced: ReducedModel, contact_everywhere: bool = False) -> Re
 
     return replace(
         reduced,
-        symbolic=reduced.symbolic.expand_definitions(),
+        symbolic=reduced.symbolic.expand_definitions(tidy=False),
         accelerations=tuple(transform(a) for a in reduced.accelerations),
         outputs=tuple(replace(o, expr=transform(o.expr)) for o in reduced.outputs),
         coordinates=tuple(replace(c, expr=transform(c.expr)) for c in reduced.coordinates),

@@ -17,17 +17,22 @@ from ..params import Parameter, ParameterTable, ParameterValues, nonnegative, po
 from .lagrangian import LagrangianSpec
 from .models import ModelDefinition, numeric_symbols
 from .derive import topology_to_lagrangian
-from .topology import AxialBody, Gear, Mesh, Shaft, Topology, Torque
+from .topology import AxialBody, Bearing, Gear, Mesh, Shaft, Support, Topology, Torque
 
-SECTIONS = {"name", "description", "parameters", "damping", "gear", "shaft", "axial_body", "mesh", "torque"}
+SECTIONS = {"name", "description", "parameters", "damping", "mesh_phasing", "gear", "carrier", "planet", "shaft",
+            "axial_body", "bearing", "support", "mesh", "torque"}
 FIELDS = {
-    "gear": ({"name", "inertia", "base_radius"}, {"teeth"}),
+    "gear": ({"name", "inertia", "base_radius"}, {"teeth", "kind", "mass", "fixed"}),
+    "carrier": ({"name", "inertia", "radius"}, {"mass", "fixed"}),
+    "planet": ({"name", "carrier", "angle_deg", "inertia", "base_radius", "mass"}, {"teeth", "orbit_radius"}),
     "shaft": ({"name", "gears", "stiffness"}, {"radius", "damping_ratio", "coordinate"}),
     "axial_body": ({"name", "gears", "mass", "stiffness"}, {"damping_ratio", "coordinate"}),
+    "bearing": ({"body", "stiffness"}, {"name", "to", "damping_ratio"}),
+    "support": ({"body", "stiffness"}, {"name", "damping_ratio", "coordinate"}),
     "mesh": (
         {"name", "gears", "stiffness", "half_backlash"},
         {"helix_angle_deg", "hand", "kappa", "stiffness_model", "n_fourier", "phase", "damping_ratio",
-         "damping", "coordinate"},
+         "damping", "coordinate", "pressure_angle_deg", "direction_deg", "flank", "harmonic"},
     ),
     "torque": ({"gear", "value"}, {"role"}),
 }
@@ -100,7 +105,7 @@ def _entries(builder: _Builder, section: str) -> list[dict]:
     for i, entry in enumerate(entries):
         if not isinstance(entry, dict):
             builder.fail(f"'{section}' must be an array of tables ([[{section}]]), entry {i + 1} is not a table")
-        label = f"{section} '{entry.get('name', entry.get('gear', i + 1))}'"
+        label = f"{section} '{entry.get('name', entry.get('gear', entry.get('body', i + 1)))}'"
         missing = required - entry.keys()
         if missing:
             builder.fail(f"{label}: missing {', '.join(sorted(missing))}")
@@ -117,6 +122,20 @@ def _two_gears(builder: _Builder, entry: dict, section: str) -> tuple[str, str]:
     return str(gears[0]), str(gears[1])
 
 
+def _flag(builder: _Builder, entry: dict, key: str, label: str) -> bool:
+    value = entry.get(key, False)
+    if not isinstance(value, bool):
+        builder.fail(f"{label}: '{key}' must be true or false")
+    return value
+
+
+def _integer(builder: _Builder, entry: dict, key: str, label: str, default: int | None) -> int | None:
+    value = entry.get(key, default)
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+        builder.fail(f"{label}: {key} must be a positive integer, got {value!r}")
+    return value
+
+
 def load_topology_definition(path: str | Path) -> ModelDefinition:
     """Read a topology file into a model definition."""
     path = Path(path)
@@ -129,37 +148,100 @@ def load_topology_definition(path: str | Path) -> ModelDefinition:
         raise ModelDefinitionError(f"{path}: unknown section(s) {', '.join(sorted(unknown))}")
     builder = _Builder(path, data)
     name = str(data.get("name", path.stem))
-    recipe = []  # element constructors that take the resolved symbol lookup
+    phasing = data.get("mesh_phasing", True)
+    if not isinstance(phasing, bool):
+        builder.fail("mesh_phasing must be true or false")
+    makers = {kind: [] for kind in ("gear", "shaft", "axial", "bearing", "support", "mesh", "torque")}
+    # each maker takes the symbol lookup of the resolved values and returns one topology element
 
+    radius_of: dict[str, str] = {}
     for entry in _entries(builder, "gear"):
         g = _ident(entry["name"])
+        label = f"gear '{g}'"
         J = builder.field(entry, "inertia", f"J_{g}", "kg m^2", f"inertia of gear '{g}'", strictly_positive=True)
         r = builder.field(entry, "base_radius", f"r_{g}", "m", f"base radius of gear '{g}'", strictly_positive=True)
-        recipe.append(("gear", str(entry["name"]), (J, r), entry))
-    gear_radius = {e[1]: e[2][1] for e in recipe}
-    for entry in _entries(builder, "shaft"):
-        s = _ident(entry["name"])
-        a, b = _two_gears(builder, entry, "shaft")
-        k = builder.field(entry, "stiffness", f"k_shaft_{s}", "N/m", f"stiffness of shaft '{s}'", strictly_positive=True)
-        if "radius" in entry:
-            r = builder.field(entry, "radius", f"r_shaft_{s}", "m", f"twist radius of shaft '{s}'", strictly_positive=True)
+        m = (builder.field(entry, "mass", f"m_{g}", "kg", f"mass of gear '{g}'", strictly_positive=True)
+             if "mass" in entry else None)
+        kind = str(entry.get("kind", "external"))
+        if kind not in ("external", "internal"):
+            builder.fail(f"{label}: kind must be 'external' or 'internal', got '{kind}'")
+        teeth, fixed = _integer(builder, entry, "teeth", label, None), _flag(builder, entry, "fixed", label)
+        radius_of[str(entry["name"])] = r
+        makers["gear"].append(lambda s, n=str(entry["name"]), J=J, r=r, m=m, t=teeth, k=kind, f=fixed:
+                              Gear(n, s(J), s(r), t, k, s(m) if m else None, fixed=f))
+    for entry in _entries(builder, "carrier"):
+        c = _ident(entry["name"])
+        label = f"carrier '{c}'"
+        J = builder.field(entry, "inertia", f"J_{c}", "kg m^2", f"inertia of carrier '{c}'", strictly_positive=True)
+        r = builder.field(entry, "radius", f"r_{c}", "m", f"radius of the planet centres of carrier '{c}'",
+                          strictly_positive=True)
+        m = (builder.field(entry, "mass", f"m_{c}", "kg", f"mass of carrier '{c}'", strictly_positive=True)
+             if "mass" in entry else None)
+        fixed = _flag(builder, entry, "fixed", label)
+        radius_of[str(entry["name"])] = r
+        makers["gear"].append(lambda s, n=str(entry["name"]), J=J, r=r, m=m, f=fixed:
+                              Gear(n, s(J), s(r), None, "carrier", s(m) if m else None, fixed=f))
+    for entry in _entries(builder, "planet"):
+        p = _ident(entry["name"])
+        label = f"planet '{p}'"
+        carrier = str(entry["carrier"])
+        J = builder.field(entry, "inertia", f"J_{p}", "kg m^2", f"inertia of planet '{p}'", strictly_positive=True)
+        r = builder.field(entry, "base_radius", f"r_{p}", "m", f"base radius of planet '{p}'", strictly_positive=True)
+        m = builder.field(entry, "mass", f"m_{p}", "kg", f"mass of planet '{p}'", strictly_positive=True)
+        angle = builder.field(entry, "angle_deg", f"angle_{p}_deg", "deg", f"position angle of planet '{p}'")
+        if "orbit_radius" in entry:
+            orbit = builder.field(entry, "orbit_radius", f"r_orbit_{p}", "m", f"orbit radius of planet '{p}'",
+                                  strictly_positive=True)
+        elif carrier in radius_of:
+            orbit = radius_of[carrier]
         else:
-            if a not in gear_radius:
-                builder.fail(f"shaft '{s}' names unknown gear '{a}'")
-            r = gear_radius[a]
-        z = builder.field(entry, "damping_ratio", f"zeta_shaft_{s}", "", f"damping ratio of shaft '{s}'", inherits="zeta")
-        recipe.append(("shaft", s, (a, b, k, r, z), entry))
+            builder.fail(f"{label} names unknown carrier '{carrier}' (declare it in a [[carrier]] section)")
+        teeth = _integer(builder, entry, "teeth", label, None)
+        makers["gear"].append(lambda s, n=str(entry["name"]), J=J, r=r, m=m, t=teeth, c=carrier, a=angle, o=orbit:
+                              Gear(n, s(J), s(r), t, "external", s(m), carrier=c, angle_deg=s(a),
+                                   orbit_radius=s(o)))
+    for entry in _entries(builder, "shaft"):
+        sh = _ident(entry["name"])
+        a, b = _two_gears(builder, entry, "shaft")
+        k = builder.field(entry, "stiffness", f"k_shaft_{sh}", "N/m", f"stiffness of shaft '{sh}'", strictly_positive=True)
+        if "radius" in entry:
+            r = builder.field(entry, "radius", f"r_shaft_{sh}", "m", f"twist radius of shaft '{sh}'", strictly_positive=True)
+        else:
+            if a not in radius_of:
+                builder.fail(f"shaft '{sh}' names unknown gear '{a}'")
+            r = radius_of[a]
+        z = builder.field(entry, "damping_ratio", f"zeta_shaft_{sh}", "", f"damping ratio of shaft '{sh}'", inherits="zeta")
+        makers["shaft"].append(lambda s, n=sh, a=a, b=b, k=k, r=r, z=z, e=entry:
+                               Shaft(n, a, b, s(k), s(r), s(z), coordinate=str(e.get("coordinate", ""))))
     for entry in _entries(builder, "axial_body"):
-        b = _ident(entry["name"])
-        m = builder.field(entry, "mass", f"m_{b}", "kg", f"mass of axial body '{b}'", strictly_positive=True)
-        k = builder.field(entry, "stiffness", f"k_axial_{b}", "N/m", f"axial stiffness of body '{b}'", strictly_positive=True)
-        z = builder.field(entry, "damping_ratio", f"zeta_axial_{b}", "", f"damping ratio of body '{b}'", inherits="zeta")
-        recipe.append(("axial", b, (m, k, z), entry))
+        ab = _ident(entry["name"])
+        m = builder.field(entry, "mass", f"m_{ab}", "kg", f"mass of axial body '{ab}'", strictly_positive=True)
+        k = builder.field(entry, "stiffness", f"k_axial_{ab}", "N/m", f"axial stiffness of body '{ab}'", strictly_positive=True)
+        z = builder.field(entry, "damping_ratio", f"zeta_axial_{ab}", "", f"damping ratio of body '{ab}'", inherits="zeta")
+        makers["axial"].append(lambda s, n=ab, m=m, k=k, z=z, e=entry:
+                               AxialBody(n, s(m), s(k), tuple(map(str, e["gears"])), s(z),
+                                         coordinate=str(e.get("coordinate", ""))))
+    for entry in _entries(builder, "bearing"):
+        bn = _ident(entry.get("name", entry["body"]))
+        k = builder.field(entry, "stiffness", f"k_bearing_{bn}", "N/m", f"stiffness of bearing '{bn}'")
+        z = builder.field(entry, "damping_ratio", f"zeta_bearing_{bn}", "", f"damping ratio of bearing '{bn}'",
+                          inherits="zeta")
+        to = str(entry["to"]) if "to" in entry else None
+        makers["bearing"].append(lambda s, n=bn, b=str(entry["body"]), k=k, z=z, t=to: Bearing(n, b, s(k), s(z), t))
+    for entry in _entries(builder, "support"):
+        sn = _ident(entry.get("name", entry["body"]))
+        k = builder.field(entry, "stiffness", f"k_support_{sn}", "N m/rad", f"stiffness of support '{sn}'")
+        z = builder.field(entry, "damping_ratio", f"zeta_support_{sn}", "", f"damping ratio of support '{sn}'",
+                          inherits="zeta")
+        makers["support"].append(lambda s, n=sn, b=str(entry["body"]), k=k, z=z, e=entry:
+                                 Support(n, b, s(k), s(z), coordinate=str(e.get("coordinate", ""))))
     for entry in _entries(builder, "mesh"):
         n = _ident(entry["name"])
+        label = f"mesh '{n}'"
         terms = entry.get("n_fourier", 1)
         if isinstance(terms, bool) or not isinstance(terms, int) or terms < 1:
             builder.fail(f"mesh '{n}': n_fourier must be a positive integer, got {terms!r}")
+        harmonic = _integer(builder, entry, "harmonic", label, None)
         a, b = _two_gears(builder, entry, "mesh")
         fields = (
             builder.field(entry, "helix_angle_deg", f"beta_deg_{n}", "deg", f"helix angle of mesh '{n}'", default=0.0),
@@ -169,38 +251,30 @@ def load_topology_definition(path: str | Path) -> ModelDefinition:
             builder.field(entry, "half_backlash", f"w_{n}", "m", f"half backlash of mesh '{n}'"),
             builder.field(entry, "damping_ratio", f"zeta_mesh_{n}", "", f"damping ratio of mesh '{n}'", inherits="zeta"),
         )
-        recipe.append(("mesh", n, (a, b, *fields), entry))
+        alpha = (builder.field(entry, "pressure_angle_deg", f"alpha_deg_{n}", "deg", f"pressure angle of mesh '{n}'")
+                 if "pressure_angle_deg" in entry else None)
+        direction = (builder.field(entry, "direction_deg", f"direction_deg_{n}", "deg",
+                                   f"direction of the centre line of mesh '{n}'")
+                     if "direction_deg" in entry else None)
+        makers["mesh"].append(lambda s, n=n, a=a, b=b, f=fields, al=alpha, d=direction, h=harmonic, e=entry: Mesh(
+            n, a, b, s(f[0]), str(e.get("hand", "right")), s(f[1]), s(f[2]), str(e.get("stiffness_model", "sine")),
+            int(e.get("n_fourier", 1)), s(f[3]), s(f[4]), s(f[5]), str(e.get("damping", "viscous")),
+            coordinate=str(e.get("coordinate", "")), pressure_angle_deg=s(al) if al else None,
+            direction_deg=s(d) if d else None, flank=str(e.get("flank", "positive")), harmonic=h,
+        ))
     for entry in _entries(builder, "torque"):
         g = _ident(entry["gear"])
         t = builder.field(entry, "value", f"T_{g}", "N m", f"torque on gear '{g}'")
-        recipe.append(("torque", str(entry["gear"]), (t,), entry))
+        makers["torque"].append(lambda s, n=str(entry["gear"]), t=t, e=entry: Torque(n, s(t), str(e.get("role", "other"))))
 
     table = ParameterTable(tuple(builder.rows), model=name)
 
     def build(values: ParameterValues) -> LagrangianSpec:
-        s = values.symbol
-        gears, shafts, bodies, meshes, torques = [], [], [], [], []
-        for kind, label, names, entry in recipe:
-            if kind == "gear":
-                gears.append(Gear(label, s(names[0]), s(names[1]), entry.get("teeth")))
-            elif kind == "shaft":
-                a, b, k, r, z = names
-                shafts.append(Shaft(label, a, b, s(k), s(r), s(z), coordinate=str(entry.get("coordinate", ""))))
-            elif kind == "axial":
-                m, k, z = names
-                bodies.append(AxialBody(label, s(m), s(k), tuple(map(str, entry["gears"])), s(z),
-                                        coordinate=str(entry.get("coordinate", ""))))
-            elif kind == "mesh":
-                a, b, beta, k, kappa, phase, w, z = names
-                meshes.append(Mesh(
-                    label, a, b, s(beta), str(entry.get("hand", "right")), s(k), s(kappa),
-                    str(entry.get("stiffness_model", "sine")), int(entry.get("n_fourier", 1)), s(phase), s(w),
-                    s(z), str(entry.get("damping", "viscous")), coordinate=str(entry.get("coordinate", "")),
-                ))
-            else:
-                torques.append(Torque(label, s(names[0]), str(entry.get("role", "other"))))
-        top = Topology(name, tuple(gears), tuple(shafts), tuple(bodies), tuple(meshes), tuple(torques))
+        made = {kind: tuple(make(values.symbol) for make in items) for kind, items in makers.items()}
+        top = Topology(name, made["gear"], made["shaft"], made["axial"], made["mesh"], made["torque"],
+                       made["bearing"], made["support"], phasing)
         symbols, numbers = numeric_symbols(values)
         return topology_to_lagrangian(top, symbols, numbers, (f"topology file {path}",))
 
     return ModelDefinition(name, str(data.get("description", f"topology file {path.name}")), table, build)
+
