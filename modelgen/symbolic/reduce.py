@@ -194,9 +194,12 @@ def _relative_reduction(model: SymbolicModel) -> ReducedModel:
         residual = original.expr - dep.expression.xreplace(dict(zip(states, chosen_exprs)))
         if not _vanishes(residual, hide, constants, values):
             raise ModelDefinitionError(f"model '{spec.name}': dependency of {dep.coordinate} failed to verify")
+    if len(spec.relative_coordinates) <= COLLECT_LIMIT:
+        reduced_output = lambda expr: substitute(expr.xreplace(hide)).xreplace(show)  # noqa: E731
+    else:
+        reduced_output = _OnRelativeCoordinates(spec, coordinates, coordinate_rates, substitute, hide, show)
     outputs = tuple(
-        NamedExpr(o.name, substitute(o.expr.xreplace(hide)).xreplace(show), o.kind, o.unit, o.description, o.latex)
-        for o in spec.outputs
+        NamedExpr(o.name, reduced_output(o.expr), o.kind, o.unit, o.description, o.latex) for o in spec.outputs
     )
     units = tuple(spec.relative_coordinates[i].unit for i in chosen)
     modes = tuple(tuple(N[:, k]) for k in range(N.shape[1]))
@@ -328,6 +331,31 @@ def _greedy_rows(matrix: np.ndarray, order: list[int], start: list[int] | None =
     return chosen
 
 
+class _OnRelativeCoordinates:
+    """Rewrite an expression in the physical coordinates through the relative ones it is made of.
+
+    Each relative coordinate and its rate, where they occur whole (the argument
+    of a clearance law, a spring's stretch), become their expressions in the
+    states; whatever is left falls back to substituting q = B y.
+    """
+
+    def __init__(self, spec, coordinates, coordinate_rates, substitute, hide, show):
+        self.mapping = {}
+        rate_of = dict(zip(spec.coordinates, spec.velocities))
+        for item, reduced, rate in zip(spec.relative_coordinates, coordinates, coordinate_rates):
+            self.mapping[item.expr] = reduced.expr
+            velocity = sum(sp.diff(item.expr, q) * rate_of[q] for q in spec.coordinates)
+            self.mapping[velocity] = rate.expr
+        self.physical = set(spec.coordinates) | set(spec.velocities)
+        self.substitute, self.hide, self.show = substitute, hide, show
+
+    def __call__(self, expr: sp.Expr) -> sp.Expr:
+        result = sp.sympify(expr).xreplace(self.mapping)
+        if result.free_symbols & self.physical:
+            return self.substitute(sp.sympify(expr).xreplace(self.hide)).xreplace(self.show)
+        return result
+
+
 class _PhysicalModel:
     """The physical equations at the model's parameter values, evaluated numerically, for self-checks."""
 
@@ -451,8 +479,7 @@ def _average_over_time(expr: sp.Expr, time: sp.Symbol, model: str) -> sp.Expr:
     """Period average of an expression affine in the harmonics of the excitation.
 
     Each harmonic sin/cos(a Omega t + b) has zero mean, so where the expression
-    is affine in them (no derivative with respect to one still contains one)
-    the average is the expression with every harmonic set to zero.
+    is affine in them the average is the expression with every harmonic set to zero.
     """
     if not expr.has(time):
         return expr
@@ -461,12 +488,29 @@ def _average_over_time(expr: sp.Expr, time: sp.Symbol, model: str) -> sp.Expr:
     )
     marks = {h: sp.Dummy(f"h{i}") for i, h in enumerate(harmonics)}
     marked = expr.xreplace(marks)
-    for harmonic, mark in marks.items():
-        if sp.diff(marked, mark).has(*marks.values()):
-            raise ModelDefinitionError(
-                f"model '{model}': cannot average a product of excitation harmonics (with {harmonic})"
-            )
+    if _degree_in(marked, frozenset(marks.values()), {}) > 1:
+        raise ModelDefinitionError(f"model '{model}': cannot average a product of excitation harmonics")
     average = marked.xreplace({mark: 0 for mark in marks.values()})
     if average.has(time):
         raise ModelDefinitionError(f"model '{model}': time enters other than through harmonics of Omega t")
     return average
+
+
+def _degree_in(expr: sp.Expr, marks: frozenset, memo: dict) -> float:
+    """Polynomial degree of an (unexpanded) expression in the marks; inf where they enter otherwise."""
+    if expr in memo:
+        return memo[expr]
+    if expr in marks:
+        degree = 1
+    elif not (expr.free_symbols & marks):
+        degree = 0
+    elif isinstance(expr, sp.Add):
+        degree = max(_degree_in(a, marks, memo) for a in expr.args)
+    elif isinstance(expr, sp.Mul):
+        degree = sum(_degree_in(a, marks, memo) for a in expr.args)
+    elif isinstance(expr, sp.Pow) and expr.exp.is_Integer and expr.exp >= 0:
+        degree = _degree_in(expr.base, marks, memo) * int(expr.exp)
+    else:
+        degree = float("inf")
+    memo[expr] = degree
+    return degree
