@@ -55,7 +55,7 @@ def _mesh_outputs(loaded: LoadedModel) -> list[int]:
 
 def coordinate_outputs(loaded: LoadedModel) -> list[int]:
     rates = {o.name for o in loaded.model.outputs if o.kind.endswith("_rate") or o.kind == "rate"}
-    kinds = {"mesh", "shaft", "axial", "coordinate", "user"}
+    kinds = {"mesh", "shaft", "axial", "bearing", "support", "coordinate", "user"}
     return [i for i, o in enumerate(loaded.model.outputs) if o.kind in kinds and o.name not in rates]
 
 

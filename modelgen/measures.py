@@ -16,7 +16,7 @@ from .equilibrium import StaticResult
 from .numeric.casadi_model import CasadiModel
 from .solvers.integrate import Trajectory
 
-COORDINATE_KINDS = ("mesh", "shaft", "axial", "coordinate")
+COORDINATE_KINDS = ("mesh", "shaft", "axial", "bearing", "support", "coordinate")
 DYNAMIC_FACTOR_DEFINITION = (
     "dynamic factor = max over the recorded periods of the elastic mesh force k(t) f(u) "
     "divided by the nominal static mesh force (total static mesh load / number of meshes)"
