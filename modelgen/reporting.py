@@ -54,7 +54,7 @@ def derive_data(model: Model) -> dict:
             "length_scale": sp.sstr(spec.scaling.length_scale),
             "length_note": spec.scaling.length_note,
         },
-        "notes": list(spec.notes),
+        "notes": list(spec.notes) + list(reduced.notes),
     }
 
 

@@ -497,3 +497,214 @@ def test_example_file_defaults_are_table_1(seed_case_1, example_model):
     for name, value in builtin.items():
         assert from_file[BUILTIN_TO_FILE.get(name, name)] == pytest.approx(value, rel=1e-15), name
     assert from_file["T_b1"] == pytest.approx(builtin["T1"] * builtin["r2"] / builtin["r1"])
+
+
+# --------------------------------------------------------------------------- planetary sets and lateral motion
+
+PLANET_TOML = """
+name = "one-planet"
+mesh_phasing = false
+
+[[gear]]
+name = "sun"
+inertia = 5.8e-4
+base_radius = 0.0387
+mass = 0.4
+
+[[gear]]
+name = "ring"
+kind = "internal"
+inertia = 0.0567
+base_radius = {r_ring}
+mass = 2.35
+
+[[carrier]]
+name = "carrier"
+inertia = 0.049
+radius = 0.0884
+mass = 5.43
+
+[[planet]]
+name = "p1"
+carrier = "carrier"
+angle_deg = 0
+inertia = 1.5e-3
+base_radius = 0.05
+mass = 0.66
+
+[[planet]]
+name = "p2"
+carrier = "carrier"
+angle_deg = {angle_2}
+inertia = 1.5e-3
+base_radius = 0.05
+mass = 0.66
+
+[[bearing]]
+body = "sun"
+stiffness = {k_sun}
+
+[[bearing]]
+body = "p1"
+to = "carrier"
+stiffness = 1e8
+
+[[bearing]]
+body = "p2"
+to = "{p2_on}"
+stiffness = 1e8
+
+[[support]]
+body = "ring"
+stiffness = 1.9e7
+
+[[mesh]]
+name = "sp1"
+gears = ["sun", "p1"]
+stiffness = 5e8
+half_backlash = 5e-5
+pressure_angle_deg = {alpha}
+
+[[mesh]]
+name = "sp2"
+gears = ["sun", "p2"]
+stiffness = 5e8
+half_backlash = 5e-5
+pressure_angle_deg = 24.6
+
+[[mesh]]
+name = "rp1"
+gears = ["ring", "p1"]
+stiffness = 5e8
+half_backlash = 5e-5
+pressure_angle_deg = 24.6
+
+[[mesh]]
+name = "rp2"
+gears = ["ring", "p2"]
+stiffness = 5e8
+half_backlash = 5e-5
+pressure_angle_deg = 24.6
+"""
+PLANET = dict(r_ring=0.1375, angle_2=180, k_sun=1e8, p2_on="carrier", alpha=24.6)
+
+
+def planet_file(tmp_path: Path, text: str | None = None, **changes) -> Path:
+    path = tmp_path / "planets.toml"
+    path.write_text(text if text is not None else PLANET_TOML.format(**{**PLANET, **changes}))
+    return path
+
+
+def test_planetary_file_reads_and_reduces(tmp_path):
+    model = load_model(str(planet_file(tmp_path)))
+    names = [q.name for q in model.spec.coordinates]
+    assert names[:5] == ["theta_sun", "theta_ring", "theta_carrier", "theta_p1", "theta_p2"]
+    assert {"x_sun", "y_sun", "zeta_p1", "eta_p1", "zeta_p2", "eta_p2"} <= set(names)
+    assert "x_carrier" not in names  # no bearing: the carrier's centre is fixed
+    assert len(model.reduced.rigid_body_modes) == 1
+    assert {"k_bearing_sun", "k_support_ring", "angle_p2_deg", "alpha_deg_sp1"} <= set(model.casadi.parameter_names)
+
+
+def test_planet_position_is_a_parameter(tmp_path):
+    base = load_model(str(planet_file(tmp_path)))
+    moved = load_model(str(planet_file(tmp_path)), {"angle_p2_deg": 150})
+    u = {c.name: c.expr for c in moved.spec.relative_coordinates}
+    assert u["u_sp2"].xreplace(dict(moved.spec.definitions)).has(sp.Symbol("angle_p2_deg", real=True))
+    assert base.values["angle_p2_deg"] == 180 and moved.values["angle_p2_deg"] == 150
+
+
+@pytest.mark.parametrize("change, fragment", [
+    ({"angle_2": 360}, "same position angle"),
+    ({"angle_2": 0}, "same position angle"),
+    ({"r_ring": 0.04}, "does not fit inside ring"),
+    ({"alpha": 0}, "pressure angle of mesh 'sp1' must be in (0, 45) degrees"),
+    ({"alpha": 45}, "(0, 45) degrees"),
+    ({"alpha": 52.0}, "(0, 45) degrees"),
+    ({"k_sun": -1e8}, "stiffness of bearing 'sun' must be non-negative"),
+    ({"p2_on": "nowhere"}, "bearing 'p2' is mounted on unknown body 'nowhere'"),
+    ({"p2_on": "sun"}, "planet 'p2' must be mounted on its carrier 'carrier'"),
+])
+def test_bad_planetary_files(tmp_path, change, fragment):
+    with pytest.raises(ModelgenError) as excinfo:
+        load_model(str(planet_file(tmp_path, **change))).spec
+    assert_one_line_error(excinfo, fragment)
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    (lambda t: t.replace('carrier = "carrier"\nangle_deg = 0', 'angle_deg = 0'), "planet 'p1': missing carrier"),
+    (lambda t: t.replace('name = "p1"\ncarrier = "carrier"', 'name = "p1"\ncarrier = "sun"'),
+     "planet 'p1': 'sun' is not a carrier"),
+    (lambda t: t.replace('name = "p1"\ncarrier = "carrier"', 'name = "p1"\ncarrier = "hub"'),
+     "planet 'p1' names unknown carrier 'hub'"),
+    (lambda t: t.replace('body = "sun"\nstiffness', 'body = "moon"\nstiffness'), "names unknown body 'moon'"),
+    (lambda t: t.replace('name = "sun"\ninertia', 'name = "sun"\nkind = "internal"\ninertia').replace(
+        'gears = ["sun", "p1"]', 'gears = ["ring", "sun"]'), "pairs two internal gears"),
+    (lambda t: t.replace('name = "sun"\ninertia', 'name = "sun"\nkind = "ring"\ninertia'),
+     "kind must be 'external' or 'internal'"),
+    (lambda t: t.replace('name = "sun"\ninertia', 'name = "sun"\nfixed = "yes"\ninertia'), "must be true or false"),
+    (lambda t: t.replace('gears = ["sun", "p1"]', 'gears = ["sun", "carrier"]'), "is a carrier and has no teeth"),
+    (lambda t: t.replace('[[mesh]]\nname = "sp1"', '[[mesh]]\nharmonic = 0\nname = "sp1"'),
+     "harmonic must be a positive integer"),
+    (lambda t: t.replace("mesh_phasing = false", "mesh_phasing = 1"), "mesh_phasing must be true or false"),
+])
+def test_bad_planetary_file_structure(tmp_path, edit, fragment):
+    with pytest.raises(ModelgenError) as excinfo:
+        load_model(str(planet_file(tmp_path, edit(PLANET_TOML.format(**PLANET))))).spec
+    assert_one_line_error(excinfo, fragment)
+
+
+def test_topology_whose_only_motion_is_rigid(tmp_path):
+    """Two held gears cannot deflect their mesh; a shaft between held gears cannot twist."""
+    text = SPUR_TOML.format(**SPUR, T2=1.0).replace('[[torque]]\ngear = "p"\nvalue = 60.0\nrole = "input"\n', "")
+    text = text.replace('[[torque]]\ngear = "g"\nvalue = 1.0\nrole = "load"\n', "")
+    held = text.replace('name = "p"\ninertia', 'name = "p"\nfixed = true\ninertia').replace(
+        'name = "g"\ninertia', 'name = "g"\nfixed = true\ninertia')
+    with pytest.raises(ModelgenError) as excinfo:
+        load_model(str(spur_file(tmp_path, held))).spec
+    assert_one_line_error(excinfo, "mesh '1' cannot deflect: both gears are held")
+    top = topology(gears=(Gear("p", SYM["J1"], SYM["r1"]), Gear("g", SYM["J2"], SYM["r2"], fixed=True),
+                          Gear("q", SYM["J3"], SYM["r3"], fixed=True)),
+                   torques=(Torque("p", SYM["T"]),))
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        top.validate(values())
+    assert_one_line_error(excinfo, "shaft 's' cannot twist: both gears are held")
+
+
+def test_a_coordinate_that_cannot_change_is_reported():
+    """The rank analysis rejects a named relative coordinate that no motion changes."""
+    from modelgen.pipeline import Model, definition_from_lagrangian
+    from modelgen.symbolic.lagrangian import LagrangianSpec, NamedExpr
+
+    x, v = sp.Symbol("x", real=True), sp.Symbol("x_dot", real=True)
+    k = sp.Symbol("k", positive=True)
+    spec = LagrangianSpec("rigid", sp.Symbol("t", real=True), sp.Symbol("Omega", positive=True), (x,), (v,),
+                          v**2 / 2, k * x**2 / 2, sp.Integer(0), (sp.Integer(0),), (k,), {"k": 1.0},
+                          relative_coordinates=(NamedExpr("s", sp.Integer(0) * x, "mesh", "m", "stretch of spring s"),))
+    definition = definition_from_lagrangian(spec)
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        Model(definition, definition.table.resolve()).reduced
+    assert_one_line_error(excinfo, "stretch of spring s cannot change")
+
+
+def test_a_dependency_on_equal_parameter_values_is_reported(tmp_path):
+    """Per-mesh pressure angles that happen to be equal keep the reducer's rigid rotation; the dependency
+    that follows holds at those values only, and derive says so."""
+    model = load_model(str(planet_file(tmp_path)))
+    assert any("holds at these parameter values" in note for note in model.reduced.notes)
+    assert len(load_model(str(planet_file(tmp_path)), {"alpha_deg_sp2": 20.0}).reduced.rigid_body_modes) == 0
+
+
+def test_planet_position_without_a_carrier():
+    top = topology(gears=(Gear("p", SYM["J1"], SYM["r1"], angle_deg=sp.Integer(30)),
+                          Gear("g", SYM["J2"], SYM["r2"]), Gear("q", SYM["J3"], SYM["r3"])))
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        top.validate(values())
+    assert_one_line_error(excinfo, "gear 'p' has a position on a carrier but no carrier")
+
+
+def test_builtin_bearing_stiffness_must_not_be_negative(capsys):
+    from modelgen.cli import main
+
+    assert main(["modes", "planetary", "--set", "k_bearing_ring=-1e8"]) == 2
+    message = capsys.readouterr().err.strip()
+    assert "\n" not in message and "k_bearing_ring" in message and ">= 0" in message

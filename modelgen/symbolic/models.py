@@ -6,6 +6,8 @@ which refers to the builders here by name.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import sympy as sp
 
 from ..catalog import BUILTIN, ModelDefinition, get_builtin  # noqa: F401  (the registry, re-exported)
@@ -118,24 +120,29 @@ def build_spur_pair_lateral(values: ParameterValues) -> LagrangianSpec:
     return finish(top, values)
 
 
-def build_two_stage(values: ParameterValues) -> LagrangianSpec:
+def two_stage_topology(values: ParameterValues) -> Topology:
     """Two-stage parallel-axis reducer: pinion 1 drives gear 2, which shares the intermediate shaft with pinion 3,
     which drives gear 4. The mesh frequencies follow from the tooth counts (:mod:`modelgen.symbolic.meshing`)."""
     s = values.symbol
     teeth = [int(values[f"z{i}"]) for i in range(1, 5)]
     gears = tuple(Gear(str(i), s(f"J{i}"), s(f"r{i}"), teeth[i - 1]) for i in range(1, 5))
+    # pinion 3 turns the negative way (it shares the shaft of gear 2): its drive flank is the negative one
     meshes = (_mesh(values, "1", "1", "2", "right", sp.Integer(0), "_1", "u1"),
-              _mesh(values, "2", "3", "4", "right", sp.Integer(0), "_2", "u2"))
+              replace(_mesh(values, "2", "3", "4", "right", sp.Integer(0), "_2", "u2"), flank="negative"))
     # load torque balancing T1 through the train's rigid rotation: theta_4 / theta_1 = r1 r3 / (r2 r4)
     load = -s("T1") * s("r2") * s("r4") / (s("r1") * s("r3"))
-    top = Topology(
+    return Topology(
         name="two-stage-reducer", gears=gears,
         shafts=(Shaft("i", "2", "3", s("k_shaft"), s("r2"), s("zeta_shaft"), coordinate="u3"),),
         axial_bodies=(), meshes=meshes, torques=(Torque("1", s("T1"), "input"), Torque("4", load, "load")),
     )
+
+
+def build_two_stage(values: ParameterValues) -> LagrangianSpec:
+    teeth = [int(values[f"z{i}"]) for i in range(1, 5)]
     note = (f"tooth counts {teeth[0]}/{teeth[1]} and {teeth[2]}/{teeth[3]}: input torque T1 on gear 1, "
             "load on gear 4 (balancing T1 through the base radii)")
-    return finish(top, values, (note,))
+    return finish(two_stage_topology(values), values, (note,))
 
 
 # --------------------------------------------------------------------------- textbook models

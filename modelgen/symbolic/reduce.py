@@ -60,6 +60,7 @@ class ReducedModel:
     physical_map: sp.Matrix
     outputs: tuple[NamedExpr, ...]
     coordinate_rank: int
+    notes: tuple[str, ...] = ()
 
     @property
     def spec(self):
@@ -189,11 +190,18 @@ def _relative_reduction(model: SymbolicModel) -> ReducedModel:
         if i not in chosen:
             dependencies.append(Dependency(item.name, expr))
     chosen_exprs = [spec.relative_coordinates[i].expr for i in chosen]
+    notes = []
     for dep in dependencies:
         original = spec.relative_coordinates[[c.name for c in spec.relative_coordinates].index(dep.coordinate)]
         residual = original.expr - dep.expression.xreplace(dict(zip(states, chosen_exprs)))
-        if not _vanishes(residual, hide, constants, values):
+        verdict = _vanishes(residual, hide, constants, values)
+        if verdict == "no":
             raise ModelDefinitionError(f"model '{spec.name}': dependency of {dep.coordinate} failed to verify")
+        if verdict == "at these values":
+            notes.append(
+                f"the dependency of {dep.coordinate} holds at these parameter values (it rests on equal values, "
+                "e.g. of pressure angles); changing one without re-deriving leaves the reduced model invalid"
+            )
     if len(spec.relative_coordinates) <= COLLECT_LIMIT:
         reduced_output = lambda expr: substitute(expr.xreplace(hide)).xreplace(show)  # noqa: E731
     else:
@@ -216,6 +224,7 @@ def _relative_reduction(model: SymbolicModel) -> ReducedModel:
         physical_map=B,
         outputs=outputs,
         coordinate_rank=rank,
+        notes=tuple(notes),
     )
 
 
@@ -280,24 +289,21 @@ def _check_elastic(name: str, coordinates, A_num: np.ndarray) -> None:
         raise ModelDefinitionError(f"model '{name}': every motion is rigid, nothing elastic is left")
 
 
-def _vanishes(residual: sp.Expr, hide: dict, constants: dict, values: dict) -> bool:
-    """Exact test in rational form; failing that (identities such as sin^2 + cos^2 = 1 of the
-    hidden functions), each coefficient of the linear residual at the model's values and at two
-    nearby random parameter points."""
+def _vanishes(residual: sp.Expr, hide: dict, constants: dict, values: dict) -> str:
+    """How a dependency's residual vanishes: "exactly" (in rational form, for all parameter values),
+    "at these values" (numerically, each coefficient of the linear residual: the dependency rests on
+    identities of the hidden functions or on equalities among parameter values), or "no"."""
     if sp.cancel(sp.expand(residual.xreplace(hide))) == 0:
-        return True
-    residual = sp.expand(residual.xreplace(constants))
-    coordinates = sorted(residual.free_symbols - set(values), key=sp.default_sort_key)
-    coefficients = [sp.diff(residual, q) for q in coordinates]
-    coefficients.append(residual.subs({q: 0 for q in coordinates}))
-    rng = np.random.default_rng(1)
-    for trial in range(3):
-        point = {s: v * (1 + 0.1 * rng.uniform(-1, 1)) if trial else v for s, v in values.items()}
-        for coefficient in coefficients:
-            number = sp.sympify(coefficient).subs(point)
-            if not number.is_number or abs(complex(number)) > 1e-9:
-                return False
-    return True
+        return "exactly"
+    residual = sp.expand(residual.xreplace(constants).xreplace(values))
+    coordinates = sorted(residual.free_symbols, key=sp.default_sort_key)
+    coefficients = [sp.diff(residual, q) for q in coordinates] + [residual.subs({q: 0 for q in coordinates})]
+    scale = max([1.0] + [abs(float(v)) for v in values.values()])
+    for coefficient in coefficients:
+        number = sp.sympify(coefficient).evalf()
+        if not number.is_number or abs(complex(number)) > 1e-9 * scale:
+            return "no"
+    return "at these values"
 
 
 def _placeholders(model: SymbolicModel, parameters: set) -> tuple[dict, dict]:

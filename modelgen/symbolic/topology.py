@@ -249,6 +249,8 @@ def _validate_structure(top: Topology) -> None:
         check_gear(shaft.gear_b, f"shaft '{shaft.name}'")
         if shaft.gear_a == shaft.gear_b:
             raise ModelDefinitionError(f"{where}: shaft '{shaft.name}' couples gear '{shaft.gear_a}' to itself")
+        if top.gear(shaft.gear_a).fixed and top.gear(shaft.gear_b).fixed:
+            raise ModelDefinitionError(f"{where}: shaft '{shaft.name}' cannot twist: both gears are held")
     for mesh in top.meshes:
         check_gear(mesh.gear_a, f"mesh '{mesh.name}'")
         check_gear(mesh.gear_b, f"mesh '{mesh.name}'")
