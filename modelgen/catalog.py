@@ -59,17 +59,23 @@ MESH_COMMON = (
 )
 
 
-def _seed_table() -> ParameterTable:
-    per_mesh = []
+def _per_mesh(label: str) -> list[Parameter]:
+    """Per-mesh overrides k_mesh_i, kappa_i, w_i, phase_i, zeta_mesh_i of meshes 1 and 2 ("mesh 1", "stage 1")."""
+    rows = []
     for i in ("1", "2"):
-        per_mesh += [
-            positive(f"k_mesh_{i}", None, "N/m", f"mean stiffness of mesh {i}", inherits="k_mesh"),
-            Parameter(f"kappa_{i}", None, "", f"stiffness variation of mesh {i}", inherits="kappa",
+        rows += [
+            positive(f"k_mesh_{i}", None, "N/m", f"mean stiffness of {label} {i}", inherits="k_mesh"),
+            Parameter(f"kappa_{i}", None, "", f"stiffness variation of {label} {i}", inherits="kappa",
                       lower=0.0, upper=1.0, upper_open=True),
-            nonnegative(f"w_{i}", None, "m", f"half backlash of mesh {i}", inherits="w"),
-            Parameter(f"phase_{i}", 0.0, "rad", f"phase of the stiffness variation of mesh {i}"),
-            nonnegative(f"zeta_mesh_{i}", None, "", f"damping ratio of mesh {i}", inherits="zeta_mesh"),
+            nonnegative(f"w_{i}", None, "m", f"half backlash of {label} {i}", inherits="w"),
+            Parameter(f"phase_{i}", 0.0, "rad", f"phase of the stiffness variation of {label} {i}"),
+            nonnegative(f"zeta_mesh_{i}", None, "", f"damping ratio of {label} {i}", inherits="zeta_mesh"),
         ]
+    return rows
+
+
+def _seed_table() -> ParameterTable:
+    per_mesh = _per_mesh("mesh")
     return ParameterTable(
         (
             Parameter("case", "I", "", "load arrangement: I (input a1, load b1) or II (input a1, load b2)",
@@ -163,16 +169,8 @@ def _two_stage_table() -> ParameterTable:
         Parameter("T1", 50.0, "N m", "input torque on gear 1"),
         Parameter("kappa", 0.2, "", "stiffness variation coefficient", lower=0.0, upper=1.0, upper_open=True),
         *MESH_COMMON,
+        *_per_mesh("stage"),
     ]
-    for i in ("1", "2"):
-        rows += [
-            positive(f"k_mesh_{i}", None, "N/m", f"mean stiffness of stage {i}", inherits="k_mesh"),
-            Parameter(f"kappa_{i}", None, "", f"stiffness variation of stage {i}", inherits="kappa",
-                      lower=0.0, upper=1.0, upper_open=True),
-            nonnegative(f"w_{i}", None, "m", f"half backlash of stage {i}", inherits="w"),
-            Parameter(f"phase_{i}", 0.0, "rad", f"phase of the stiffness variation of stage {i}"),
-            nonnegative(f"zeta_mesh_{i}", None, "", f"damping ratio of stage {i}", inherits="zeta_mesh"),
-        ]
     return ParameterTable(tuple(rows), model="two-stage-reducer")
 
 
@@ -265,7 +263,8 @@ def _planetary_suffix(values: ParameterValues) -> str:
     parts += ["rigid"] if values["bearings"] == "rigid" else []
     parts += ["fixed-ring"] if values["ring"] == "fixed" else []
     parts += ["unphased"] if values["mesh_phasing"] == "off" else []
-    return "-".join(parts + ([_structural_suffix(values)] if _structural_suffix(values) else []))
+    parts += [_structural_suffix(values)]
+    return "-".join(p for p in parts if p)
 
 
 BUILTIN: dict[str, ModelDefinition] = {
@@ -290,7 +289,7 @@ BUILTIN: dict[str, ModelDefinition] = {
         ),
         ModelDefinition(
             "two-stage-reducer",
-            "two-stage parallel-axis reducer (1-2 | 3-4, intermediate shaft 2-3); each stage meshes at its tooth frequency",
+            "two-stage parallel-axis reducer (1-2 | 3-4, intermediate shaft 2-3); each stage at its tooth frequency",
             _two_stage_table(), f"{_BUILD}:build_two_stage", _structural_suffix,
         ),
         ModelDefinition(

@@ -162,8 +162,9 @@ def test_rigid_bearings_and_fixed_ring_give_the_torsional_planetary_model(n):
 
 
 def test_mesh_deflections_are_lin_and_parkers(lin_parker):
-    """delta_sn = -x_s sin(psi_sn) + y_s cos(psi_sn) - zeta_n sin(a_s) - eta_n cos(a_s) + u_s + u_n, psi_sn = psi_n - a_s;
-    delta_rn = -x_r sin(psi_rn) + y_r cos(psi_rn) + zeta_n sin(a_r) - eta_n cos(a_r) + u_r - u_n, psi_rn = psi_n + a_r."""
+    """Lin and Parker's mesh deflections, with psi_sn = psi_n - a_s and psi_rn = psi_n + a_r:
+    delta_sn = -x_s sin(psi_sn) + y_s cos(psi_sn) - zeta_n sin(a_s) - eta_n cos(a_s) + u_s + u_n,
+    delta_rn = -x_r sin(psi_rn) + y_r cos(psi_rn) + zeta_n sin(a_r) - eta_n cos(a_r) + u_r - u_n."""
     model, _ = lin_parker[3]
     spec = model.spec
     c = {q.name: q for q in spec.coordinates}

@@ -113,7 +113,8 @@ def planetary_mode_types(model: Model, vectors: np.ndarray, bodies: "tuple[BodyC
     return tuple(types)
 
 
-def _body_motion(body: "BodyCoordinates", q: np.ndarray, names: list[str], values: dict) -> tuple[np.ndarray, np.ndarray]:
+def _body_motion(body: "BodyCoordinates", q: np.ndarray, names: list[str],
+                 values: dict) -> tuple[np.ndarray, np.ndarray]:
     """(rotation as r*theta, translations) of one body in a physical shape."""
     rotation = np.zeros(1)
     if body.rotation is not None:

@@ -219,7 +219,8 @@ def topology_to_lagrangian(
         name = top.coordinate_of(support)
         u = body.base_radius * angle[body.name]
         k_u = support.stiffness / body.base_radius**2
-        c = named_damping(name, 2 * support.damping_ratio * sp.sqrt(support.stiffness * body.inertia) / body.base_radius**2)
+        c_theta = 2 * support.damping_ratio * sp.sqrt(support.stiffness * body.inertia)
+        c = named_damping(name, c_theta / body.base_radius**2)
         potential += k_u * u**2 / 2
         dissipation += c * velocity(u) ** 2 / 2
         s, s_dot = relative_symbols(name)

@@ -377,21 +377,17 @@ def _check_connected(top: Topology) -> None:
         )
 
 
-def _numeric(expr: sp.Expr, values: dict[sp.Symbol, float], what: str) -> float:
+def numeric_value(expr: sp.Expr, values: dict[sp.Symbol, float], what: str) -> float:
+    """The value of a field at the given parameter values (undeclared symbols are an error)."""
     value = sp.sympify(expr).subs(values)
     if not value.is_number:
         raise ModelDefinitionError(f"{what} depends on undeclared symbol(s) {sorted(map(str, value.free_symbols))}")
     return float(value)
 
 
-def numeric_value(expr: sp.Expr, values: dict[sp.Symbol, float], what: str) -> float:
-    """The value of a field at the given parameter values (undeclared symbols are an error)."""
-    return _numeric(expr, values, what)
-
-
 def _validate_values(top: Topology, values: dict[sp.Symbol, float]) -> None:
     def require(expr, what: str, strictly: bool = True) -> float:
-        number = _numeric(expr, values, what)
+        number = numeric_value(expr, values, what)
         if (strictly and number <= 0) or (not strictly and number < 0):
             relation = "positive" if strictly else "non-negative"
             raise ModelDefinitionError(f"{what} must be {relation}, got {number:g}")
@@ -427,18 +423,18 @@ def _validate_values(top: Topology, values: dict[sp.Symbol, float]) -> None:
         require(mesh.stiffness, f"stiffness of mesh '{mesh.name}'")
         require(mesh.half_backlash, f"half backlash of mesh '{mesh.name}'", strictly=False)
         require(mesh.damping_ratio, f"damping ratio of mesh '{mesh.name}'", strictly=False)
-        beta = _numeric(mesh.helix_angle_deg, values, f"helix angle of mesh '{mesh.name}'")
+        beta = numeric_value(mesh.helix_angle_deg, values, f"helix angle of mesh '{mesh.name}'")
         if not 0.0 <= beta < 90.0:
             raise ModelDefinitionError(
                 f"helix angle of mesh '{mesh.name}' must be in [0, 90) degrees, got {beta:g}"
             )
         if mesh.pressure_angle_deg is not None:
-            alpha = _numeric(mesh.pressure_angle_deg, values, f"pressure angle of mesh '{mesh.name}'")
+            alpha = numeric_value(mesh.pressure_angle_deg, values, f"pressure angle of mesh '{mesh.name}'")
             if not 0.0 < alpha < 45.0:
                 raise ModelDefinitionError(
                     f"pressure angle of mesh '{mesh.name}' must be in (0, 45) degrees, got {alpha:g}"
                 )
-        kappa = _numeric(mesh.kappa, values, f"kappa of mesh '{mesh.name}'")
+        kappa = numeric_value(mesh.kappa, values, f"kappa of mesh '{mesh.name}'")
         if not 0.0 <= kappa < 1.0:
             raise ModelDefinitionError(
                 f"stiffness variation kappa of mesh '{mesh.name}' must be in [0, 1), got {kappa:g}"
@@ -458,7 +454,7 @@ def _check_planet_angles(top: Topology, values: dict[sp.Symbol, float]) -> None:
     for carrier in (g for g in top.gears if g.kind == "carrier"):
         seen: list[tuple[float, str]] = []
         for planet in top.planets_of(carrier.name):
-            angle = _numeric(planet.angle_deg, values, f"position angle of planet '{planet.name}'") % 360.0
+            angle = numeric_value(planet.angle_deg, values, f"position angle of planet '{planet.name}'") % 360.0
             for other_angle, other in seen:
                 gap = abs(angle - other_angle) % 360.0
                 if min(gap, 360.0 - gap) < 1e-9:
