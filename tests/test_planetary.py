@@ -13,6 +13,9 @@ References:
 from __future__ import annotations
 
 import dataclasses
+import os
+import shutil
+import subprocess
 
 import numpy as np
 import pytest
@@ -280,3 +283,50 @@ def test_example_topology_file_is_the_builtin_three_planet_set(lin_parker):
     _, builtin = lin_parker[3]
     np.testing.assert_allclose(result.frequencies_hz, builtin.frequencies_hz, rtol=1e-6)
     assert result.mode_types == builtin.mode_types
+
+
+BUILTIN_NAMES = (
+    "n_planets alpha_sun_deg alpha_ring_deg m_sun m_ring m_carrier m_planet J_sun J_ring J_carrier J_planet "
+    "r_sun r_ring r_planet r_carrier k_sun_planet k_ring_planet k_bearing_sun k_bearing_ring k_bearing_carrier "
+    "k_bearing_planet k_torsion_sun k_torsion_ring k_torsion_carrier"
+).split()
+
+
+def test_builtin_parameter_names_are_the_issues():
+    """Scripts rely on these names (issue 11)."""
+    from modelgen.catalog import get_builtin
+
+    table = get_builtin("planetary").table
+    assert all(name in table for name in BUILTIN_NAMES)
+
+
+@pytest.mark.skipif(shutil.which("make") is None or shutil.which("gcc") is None, reason="needs make and gcc")
+def test_exported_c_example_integrates_the_loaded_model(tmp_path):
+    """The stand-alone RK4 example of a one-planet set ends where RK4 on the loaded functions ends."""
+    from modelgen.numeric.codegen import generate_source, virtual_machine
+
+    model = load_model("planetary", {"n_planets": 1})
+    generate_source(model.casadi).write(tmp_path)
+    env = {**os.environ, "CC": "gcc"}
+    build = subprocess.run(["make"], cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert build.returncode == 0, build.stderr
+    run = subprocess.run([str(tmp_path / "simulate"), "1000", "2", "50"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    last = [line for line in run.stdout.splitlines() if not line.startswith("#")][-1].split()
+    printed = np.array([float(v) for v in last[1:1 + model.casadi.n_states]])
+
+    loaded = virtual_machine(model.casadi)
+    p = model.casadi.parameter_vector(model.omega_from_hz(1000.0))
+    h = 2 * np.pi / p[0] / 50
+    x, t = np.zeros(model.casadi.n_states), 0.0
+
+    def f(t, x):
+        return loaded.evaluate("rhs", t, x, p).ravel()
+
+    for _ in range(100):
+        k1 = f(t, x)
+        k2 = f(t + h / 2, x + h / 2 * k1)
+        k3 = f(t + h / 2, x + h / 2 * k2)
+        k4 = f(t + h, x + h * k3)
+        x, t = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), t + h
+    np.testing.assert_allclose(printed, x, rtol=1e-7, atol=1e-8 * np.abs(x).max())
