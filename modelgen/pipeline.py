@@ -127,16 +127,24 @@ class Model:
         """Generated C, compiled and loaded (virtual machine if there is no compiler)."""
         return load_compiled(self.casadi, warn=warn)
 
-    def period_maps(self, steps_per_period: int = 200, compiled: bool = True):
-        """RK4 period maps of the scaled model (generated C unless ``compiled`` is False)."""
-        from .solvers.rk4 import build_period_maps, compile_period_maps
+    def kernel(self, compiled: bool = True):
+        """The model's integration kernel (:mod:`modelgen.numeric.kernel`): compiled C, cached.
 
-        key = (int(steps_per_period), bool(compiled))
-        cache = self.__dict__.setdefault("_period_maps", {})
-        if key not in cache:
-            maps = build_period_maps(self.casadi, steps_per_period)
-            cache[key] = compile_period_maps(maps) if compiled else maps
-        return cache[key]
+        Without a compiler (or with ``compiled=False``) the same algorithms run on the CasADi virtual machine.
+        """
+        from .numeric.kernel import PythonKernel, build_kernel_functions, load_kernel
+
+        key = "_kernel" if compiled else "_kernel_vm"
+        if key not in self.__dict__:
+            self.__dict__[key] = load_kernel(self.casadi) if compiled else PythonKernel(
+                build_kernel_functions(self.casadi))
+        return self.__dict__[key]
+
+    def period_maps(self, steps_per_period: int = 200, compiled: bool = True, events: bool = False):
+        """RK4 period maps of the scaled model on its kernel (``events``: steps restarted at contact changes)."""
+        from .solvers.rk4 import PeriodMaps
+
+        return PeriodMaps(self.kernel(compiled), int(steps_per_period), events=bool(events))
 
     def static(self) -> StaticResult:
         """Static equilibrium under the period-averaged loads (cached)."""

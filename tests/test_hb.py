@@ -24,7 +24,9 @@ def duffing_model():
 
 @pytest.fixture(scope="module")
 def duffing_h1(duffing_model):
-    return frequency_response(duffing_model, 0.5, 2.5, harmonics=1, samples=16, ds=0.02, ds_max=0.02)
+    """One harmonic, Hill's method: the multipliers of the truncated system itself, which pass 1 at its folds."""
+    return frequency_response(duffing_model, 0.5, 2.5, harmonics=1, samples=16, ds=0.02, ds_max=0.02,
+                              stability_method="hill")
 
 
 def single_harmonic(omega, A):
@@ -65,21 +67,28 @@ def test_duffing_h1_folds_match_the_closed_form(duffing_h1):
         assert fold.max_multiplier == pytest.approx(1.0, abs=1e-6)
 
 
-def test_hill_multipliers_obey_liouville_and_match_the_monodromy(duffing_model):
-    """det(monodromy) = exp(-2 zeta T) for this damping; Hill at H = 7 against AD of RK4 (2000 steps)."""
+def test_hill_and_orbit_monodromy_obey_liouville_and_match_the_flow(duffing_model):
+    """det(monodromy) = exp(-2 zeta T) for this damping; Hill's method and the variational equation along the
+    HB orbit (H = 7) against the monodromy of the RK4 flow (2000 steps) started on the orbit."""
     response = frequency_response(duffing_model, 0.8, 1.6, harmonics=7, samples=64, ds=0.03, ds_max=0.03)
-    hb = harmonic_balance(duffing_model, 7, 64)
-    problem = HBProblem(hb, duffing_model.casadi.parameter_vector(1.0))
+    hb = build_harmonic_balance(duffing_model.kernel(), 7, 64, stability_steps=400)
+    hill_problem = HBProblem(harmonic_balance(duffing_model, 7, 64, stability="hill"),
+                             duffing_model.casadi.parameter_vector(1.0))
     maps = duffing_model.period_maps(2000)
     checked = 0
     for pt in response.points[:: max(1, len(response.points) // 6)]:
-        hill = problem.multipliers(pt.x, pt.omega)
+        p = duffing_model.casadi.parameter_vector(pt.omega)
+        hill = hill_problem.multipliers(pt.x, pt.omega)
+        orbit = hb.multipliers(pt.x, pt.omega, p)
         T = 2 * np.pi / pt.omega
         assert np.prod(hill).real == pytest.approx(np.exp(-2 * ZETA * T), rel=1e-7)
+        assert np.prod(orbit).real == pytest.approx(np.exp(-2 * ZETA * T), rel=1e-7)
         x0 = hb.states_at(pt.x, pt.omega, np.array([0.0]))[0]
-        xT, M = maps.monodromy(x0, duffing_model.casadi.parameter_vector(pt.omega))
+        xT, M = maps.monodromy(x0, p)
         assert np.max(np.abs(xT - x0)) < 1e-6  # the HB orbit is periodic in the time domain too
-        assert np.allclose(sort_multipliers(hill), sort_multipliers(np.linalg.eigvals(M)), atol=1e-6)
+        flow = sort_multipliers(np.linalg.eigvals(M))
+        assert np.allclose(sort_multipliers(hill), flow, atol=1e-6)
+        assert np.allclose(sort_multipliers(orbit), flow, atol=1e-6)
         checked += 1
     assert checked >= 5
 
@@ -126,7 +135,7 @@ def test_bad_discretisation_is_rejected(H, N, nu):
 
 
 def test_jacobians_match_finite_differences(seed_case_1):
-    hb = build_harmonic_balance(seed_case_1.casadi, 3, 32)
+    hb = build_harmonic_balance(seed_case_1.kernel(), 3, 32)
     rng = np.random.default_rng(2)
     X = rng.normal(size=hb.n_unknowns) * 0.01
     X[0] = X[7] = 1.05   # mean mesh deflections in contact (|u| > w), away from the kinks

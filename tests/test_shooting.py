@@ -10,7 +10,7 @@ from modelgen import load_model
 from modelgen.errors import SolveError
 from modelgen.analyses.hb import frequency_response
 from modelgen.analyses.shooting import shooting_for, shooting_response
-from modelgen.solvers.integrate import advance
+from modelgen.solvers.integrate import advance, integrate_adaptive
 from modelgen.solvers.shooting import ShootingProblem, check_shooting, spread_over_segments
 
 from oracles import mathieu_multipliers
@@ -80,13 +80,15 @@ def test_period_doubling_cascade_with_branch_switching():
     stable = [pt for pt in period2.points if pt.stable]
     assert stable
     pt = stable[len(stable) // 2]
-    maps = model.period_maps(300)
     p = model.casadi.parameter_vector(pt.omega)
     x0 = pt.x[:2]
-    after_one = advance(maps, x0, p, 1)
-    after_two = advance(maps, x0, p, 2)
-    assert np.max(np.abs(after_two - x0)) < 1e-8          # closes after two excitation periods
+    # closure checked by an independent integrator (DOP853, tight tolerances), not the shooting's own RK4 map
+    T = 2 * np.pi / pt.omega
+    solution = integrate_adaptive(model.vm(), p, x0, 2 * T, t_eval=[T, 2 * T], rtol=1e-12, atol=1e-12)
+    after_one, after_two = solution.y[:, 0], solution.y[:, 1]
+    assert np.max(np.abs(after_two - x0)) < 1e-7          # closes after two excitation periods
     assert np.max(np.abs(after_one - x0)) > 1e-3          # but not after one: a genuine period-2 orbit
+    maps = model.period_maps(300, events=True)
     settled = advance(maps, x0 + np.array([1e-3, -1e-3]), p, 400)
     assert np.max(np.abs(settled - x0)) < 1e-6 or np.max(np.abs(settled - after_one)) < 1e-6  # attracting
 

@@ -11,8 +11,8 @@ from ..measures import coordinate_indices
 from ..pipeline import Model
 from ..responses import FrequencyResponse, coordinate_extremes, package_branch
 from ..solvers.continuation import Branch, Settings, continue_branch, default_step
-from ..solvers.hb import (HarmonicBalance, HBProblem, build_harmonic_balance, compile_harmonic_balance,
-                          from_time_series)
+from ..solvers.hb import HarmonicBalance, HBProblem, build_harmonic_balance, from_time_series
+from ..numeric.kernel import BATCH_OUTPUTS
 from ..solvers.integrate import advance
 
 
@@ -22,41 +22,32 @@ class _Measures:
     def __init__(self, model: Model, hb: HarmonicBalance, samples: int = 128):
         self.model, self.hb = model, hb
         self.theta = 2 * np.pi * np.arange(samples) / samples
-        self.outputs = model.casadi.function("outputs").map(samples)
         self.index = coordinate_indices(model.casadi)
         self.length = model.scales()[1]
 
     def __call__(self, x, omega, p) -> dict[str, dict[str, float]]:
         states = self.hb.states_at(x, omega, self.theta)
         times = self.theta / (omega / self.hb.nu)
-        Y = np.array(self.outputs(times[None, :], states.T, p), dtype=float)
-        return coordinate_extremes(Y.T, self.index, self.length)
+        Y = self.hb.kernel.batch(BATCH_OUTPUTS, times, states, p)
+        return coordinate_extremes(Y, self.index, self.length)
 
 
 def starting_guess(model: Model, hb: HarmonicBalance, omega: float, p: np.ndarray, settle: int = 400,
                    steps: int | None = None) -> np.ndarray:
     """HB unknowns from the steady state reached by time integration (period nu)."""
-    steps = steps or max(400, 4 * hb.samples)
-    maps = model.period_maps(steps)
+    steps = steps or max(400, 8 * hb.harmonics)
+    maps = model.period_maps(steps, events=True)
     q = np.array(p, dtype=float)
     q[0] = omega
     x = advance(maps, model.rest_state(), q, settle)
-    samples = []
-    for _ in range(hb.nu):
-        _, X, _ = maps.trajectory(x, q)
-        samples.append(X[:-1])
-        x = X[-1]
-    return from_time_series(np.vstack(samples), model.casadi.n_dof, hb.harmonics)
+    _, X, _ = maps.trajectory(x, q, periods=hb.nu)
+    return from_time_series(X[:-1], model.casadi.n_dof, hb.harmonics)
 
 
 def harmonic_balance(model: Model, harmonics: int, samples: int | None = None, nu: int = 1,
-                     compiled: bool = True) -> HarmonicBalance:
-    key = (int(harmonics), samples, int(nu), compiled)
-    cache = model.__dict__.setdefault("_harmonic_balance", {})
-    if key not in cache:
-        hb = build_harmonic_balance(model.casadi, harmonics, samples, nu)
-        cache[key] = compile_harmonic_balance(hb) if compiled else hb
-    return cache[key]
+                     compiled: bool = True, stability: str = "monodromy") -> HarmonicBalance:
+    """The harmonic balance of a model on its kernel (compiled once per model, whatever H, N and nu)."""
+    return build_harmonic_balance(model.kernel(compiled), harmonics, samples, nu, stability)
 
 
 def frequency_response(model: Model, omega_min: float, omega_max: float, harmonics: int = 10,
@@ -64,11 +55,15 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
                        ds_max: float | None = None,
                        max_steps: int = 5000, direction: str = "up", stability: bool = True,
                        progress: Callable[[int, float], None] | None = None,
-                       start: np.ndarray | None = None, compiled: bool = True) -> FrequencyResponse:
-    """HB branch in the scaled excitation frequency from omega_min to omega_max (or back)."""
+                       start: np.ndarray | None = None, compiled: bool = True,
+                       stability_method: str = "monodromy") -> FrequencyResponse:
+    """HB branch in the scaled excitation frequency from omega_min to omega_max (or back).
+
+    ``stability_method``: "monodromy" (variational equation along the orbit) or "hill".
+    """
     if not (np.isfinite(omega_min) and np.isfinite(omega_max)) or omega_min <= 0 or omega_min >= omega_max:
         raise SolveError(f"need 0 < omega_min < omega_max, got {omega_min:g}, {omega_max:g}")
-    hb = harmonic_balance(model, harmonics, samples, nu, compiled)
+    hb = harmonic_balance(model, harmonics, samples, nu, compiled, stability_method)
     p = model.casadi.parameter_vector(omega_min)
     lam0 = omega_min if direction == "up" else omega_max
     x0 = start if start is not None else starting_guess(model, hb, lam0, p)
@@ -84,7 +79,7 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
 def parameter_response(model: Model, name: str, value_min: float, value_max: float, omega: float,
                        harmonics: int = 10, samples: int | None = None, nu: int = 1, ds: float = 0.03,
                        ds_max: float = 0.03, max_steps: int = 5000, stability: bool = True,
-                       progress=None, compiled: bool = True) -> FrequencyResponse:
+                       progress=None, compiled: bool = True, stability_method: str = "monodromy") -> FrequencyResponse:
     """HB branch in one named parameter at a fixed scaled excitation frequency."""
     names = model.casadi.parameter_names
     if name not in names[1:]:
@@ -92,7 +87,7 @@ def parameter_response(model: Model, name: str, value_min: float, value_max: flo
     if not value_min < value_max:
         raise SolveError(f"need {name} min < max, got {value_min:g}, {value_max:g}")
     index = names.index(name)
-    hb = harmonic_balance(model, harmonics, samples, nu, compiled)
+    hb = harmonic_balance(model, harmonics, samples, nu, compiled, stability_method)
     p = model.casadi.parameter_vector(omega, {name: value_min})
     scale = max(abs(value_min), abs(value_max))
     # Start from the steady state of the model at value_min.

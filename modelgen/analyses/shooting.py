@@ -17,33 +17,25 @@ from ..pipeline import Model
 from ..responses import FrequencyResponse, coordinate_extremes, package_branch
 from ..solvers.continuation import Branch, Settings, continue_branch, default_step
 from ..solvers.integrate import advance
-from ..solvers.shooting import Shooting, ShootingProblem, build_shooting, compile_shooting, spread_over_segments
+from ..solvers.shooting import Shooting, ShootingProblem, build_shooting, spread_over_segments
 
 
-def shooting_for(model: Model, steps: int, segments: int, nu: int) -> Shooting:
-    key = (int(steps), int(segments), int(nu))
-    cache = model.__dict__.setdefault("_shooting", {})
-    if key not in cache:
-        cache[key] = compile_shooting(build_shooting(model.casadi, steps, segments, nu))
-    return cache[key]
+def shooting_for(model: Model, steps: int, segments: int, nu: int, events: bool = True) -> Shooting:
+    """Shooting of a model on its (compiled, cached) kernel."""
+    return build_shooting(model.kernel(), steps, segments, nu, events)
 
 
 class _OrbitMeasures:
     """Extremes of every named coordinate along the orbit, from the RK4 steps of nu periods."""
 
-    def __init__(self, model: Model, steps: int):
-        self.maps = model.period_maps(steps)
+    def __init__(self, model: Model, steps: int, events: bool = True):
+        self.maps = model.period_maps(steps, events=events)
         self.index = coordinate_indices(model.casadi)
         self.length = model.scales()[1]
 
     def __call__(self, x0, p, nu: int) -> dict[str, dict[str, float]]:
-        x = np.asarray(x0, dtype=float)
-        outputs = []
-        for _ in range(nu):
-            _, X, Y = self.maps.trajectory(x, p)
-            outputs.append(Y[:-1])
-            x = X[-1]
-        return coordinate_extremes(np.vstack(outputs), self.index, self.length)
+        _, _, Y = self.maps.trajectory(x0, p, periods=nu)
+        return coordinate_extremes(Y[:-1], self.index, self.length)
 
 
 def _package(model: Model, shooting: Shooting, branch: Branch, p, measures: _OrbitMeasures) -> FrequencyResponse:
@@ -62,24 +54,26 @@ def shooting_start(model: Model, omega: float, p: np.ndarray, steps: int, settle
 def shooting_response(model: Model, omega_min: float, omega_max: float, steps: int = 200, segments: int = 1,
                       nu: int = 1, ds: float | None = None, ds_max: float | None = None, max_steps: int = 5000,
                       direction: str = "up", switch: bool = True, max_switches: int = 4,
-                      progress: Callable[[int, float], None] | None = None) -> list[FrequencyResponse]:
+                      progress: Callable[[int, float], None] | None = None,
+                      events: bool = True) -> list[FrequencyResponse]:
     """The branch from one end of the range, then (``switch``) the period-doubled branches born on it.
 
     Returns the responses in the order they were traced: the first is the
     starting branch, each later one starts at a period doubling of an earlier one.
+    ``events``: locate contact changes within the RK4 steps (fourth order across the backlash kinks).
     """
     if not (np.isfinite(omega_min) and np.isfinite(omega_max)) or omega_min <= 0 or omega_min >= omega_max:
         raise SolveError(f"need 0 < omega_min < omega_max, got {omega_min:g}, {omega_max:g}")
     ds_max = ds_max if ds_max is not None else default_step(omega_min, omega_max)
     settings = Settings(lam_min=omega_min, lam_max=omega_max, ds=min(ds or ds_max, ds_max), ds_max=ds_max,
                         max_steps=max_steps)
-    shooting = shooting_for(model, steps, segments, nu)
+    shooting = shooting_for(model, steps, segments, nu, events)
     p = model.casadi.parameter_vector(omega_min)
     lam0 = omega_min if direction == "up" else omega_max
     start = shooting_start(model, lam0, p, steps)
     problem = ShootingProblem(shooting, p)
     x0 = spread_over_segments(shooting, start, lam0, p)
-    measures = _OrbitMeasures(model, steps)
+    measures = _OrbitMeasures(model, steps, events)
     branch = continue_branch(problem, x0, lam0, settings, 1 if direction == "up" else -1, problem.multipliers,
                              progress)
     responses = [_package(model, shooting, branch, p, measures)]
@@ -126,16 +120,16 @@ def _switch(model, shooting: Shooting, problem: ShootingProblem, point, settings
     v = np.real(vectors[:, k])
     v /= np.linalg.norm(v)
     doubled = shooting_for(model, shooting.steps_per_period, shooting.segments * 2 if shooting.segments > 1 else 1,
-                           shooting.nu * 2)
+                           shooting.nu * 2, shooting.events)
     q = np.array(p, dtype=float)
     q[0] = point.lam
     child_problem = ShootingProblem(doubled, p)
     x0 = spread_over_segments(doubled, point.x[:n], point.lam, q)
     # Tangent of the new branch: the Floquet vector carried along the segments, no change in lam.
     directions = [v]
-    times = doubled.start_times(point.lam)
+    phases = doubled.start_phases()
     for segment in range(doubled.segments - 1):
-        _, A, _, _ = doubled.segment(x0[segment * n:(segment + 1) * n], times[segment], q)
+        _, A, _ = doubled.segment(x0[segment * n:(segment + 1) * n], phases[segment], q)
         directions.append(A @ directions[-1])
     tangent = np.concatenate([*directions, [0.0]])
     # The period-2 branch ends where it meets a period-1 branch again (a branch point of the doubled problem).

@@ -48,6 +48,13 @@ class CasadiModel:
     outputs: tuple[OutputInfo, ...]
     functions: Mapping[str, ca.Function] = field(repr=False)
     has_scaling: bool = True
+    switch_names: tuple[str, ...] = ()
+    discontinuous: bool = False
+
+    @property
+    def n_switches(self) -> int:
+        """Number of switching functions (two per clearance: contact on either flank)."""
+        return len(self.switch_names)
 
     @property
     def n_states(self) -> int:
@@ -128,7 +135,7 @@ def build_casadi_model(reduced: "ReducedModel", instance_name: str | None = None
     add("jac_t", "si", ca.jacobian(rhs_si, t))
     add("outputs", "si", out_si)
 
-    scaled_accel, scaled_outputs, scaled_symbols = _scaled_equations(reduced, exprs)
+    scaled_accel, scaled_outputs, scaled_symbols, scaled = _scaled_equations(reduced, exprs)
     symbols = {scaled_symbols[0]: t, scaled_symbols[1]: p[0]}
     symbols.update({s: x[i] for i, s in enumerate(scaled_symbols[2])})
     symbols.update({s: p[1 + i] for i, s in enumerate(params)})
@@ -141,6 +148,16 @@ def build_casadi_model(reduced: "ReducedModel", instance_name: str | None = None
     add("outputs", "scaled", convert_scaled.vector(scaled_outputs))
     scales = f"{prefix}_scales"
     fns[scales] = ca.Function(scales, [p], [ca.vertcat(omega_h, length)], ["p"], ["scales"])
+    switch_names, switch_exprs, mode_accel, indicators, discontinuous = _switching_functions(
+        reduced, scaled, scaled_accel)
+    fns[f"{prefix}_switch"] = ca.Function(f"{prefix}_switch", [x, p],
+                                          [ca.cse(convert_scaled.vector(switch_exprs))], ["x", "p"], ["s"])
+    m = ca.SX.sym("m", len(indicators))
+    convert_mode = SympyToCasadi({**symbols, **{ind: m[i] for i, ind in enumerate(indicators)}},
+                                 parameters=set(params) | {scaled_symbols[1]})
+    fns[f"{prefix}_rhs_mode"] = ca.Function(f"{prefix}_rhs_mode", [t, x, p, m],
+                                            [ca.cse(ca.vertcat(x[n:], convert_mode.vector(mode_accel)))],
+                                            ["t", "x", "p", "m"], ["rhs"])
 
     defaults = [1.0] + [float(spec.parameter_values[s.name]) for s in params]
     state_names = tuple(reduced.state_names) + tuple(f"{s}_dot" for s in reduced.state_names)
@@ -154,7 +171,54 @@ def build_casadi_model(reduced: "ReducedModel", instance_name: str | None = None
         outputs=tuple(info),
         functions=MappingProxyType(fns),
         has_scaling=not spec.scaling.is_identity,
+        switch_names=switch_names,
+        discontinuous=discontinuous,
     )
+
+
+def _switching_functions(reduced: "ReducedModel", scaled, scaled_accel) -> tuple[tuple[str, ...], list, list, bool]:
+    """Where the clearance laws switch, and the accelerations of each smooth piece.
+
+    For every Backlash or Contact(u, w) the switching functions are (u - w) / L
+    and (u + w) / L. Between their zero crossings the right-hand side is smooth,
+    so integrators restart their steps and harmonic balance splits its integrals
+    there. The mode-wise accelerations take indicators m_i = [s_i > 0] as inputs
+    in place of the clearance laws (Backlash = (u - w) m_a + (u + w) (1 - m_b)),
+    which extends each smooth piece across its switching surfaces: the RK4
+    stages of a step that ends on a switching surface stay on one piece.
+    ``discontinuous`` is True if a Contact indicator (damping only in contact)
+    makes the right-hand side jump, not only its slope.
+
+    Returns (names, switching functions, mode-wise accelerations with the
+    indicator symbols ``m_0, m_1, ...``, discontinuous), all in the scaled form.
+    """
+    import sympy as sp
+
+    from ..symbolic.functions import Backlash, Contact
+
+    spec = reduced.spec
+    definitions = dict(spec.definitions)
+    atoms = set()
+    for a in reduced.accelerations:
+        atoms |= sp.sympify(a).xreplace(definitions).atoms(Backlash, Contact)
+    atoms = {a for a in atoms if not a.args[1].is_zero}
+    clearances = sorted({(sp.sstr(a.args[0]), sp.sstr(a.args[1])): (a.args[0], a.args[1]) for a in atoms}.items())
+    length = spec.scaling.length_scale
+    names, exprs, replacements = [], [], {}
+    indicators = sp.symbols(f"m_0:{2 * len(clearances)}", real=True) if clearances else ()
+    for k, ((u_text, _), (u, w)) in enumerate(clearances):
+        names += [f"{u_text} = +w", f"{u_text} = -w"]
+        exprs += [scaled((u - w) / length), scaled((u + w) / length)]
+        m_a, m_b = indicators[2 * k], indicators[2 * k + 1]
+        u_s, w_s = scaled(u), scaled(w)
+        replacements[scaled(Backlash(u, w))] = (u_s - w_s) * m_a + (u_s + w_s) * (1 - m_b)
+        replacements[scaled(Contact(u, w))] = m_a + (1 - m_b)
+    mode_accel = [a.xreplace(replacements) for a in scaled_accel]
+    leftover = set().union(*(a.atoms(Backlash, Contact) for a in mode_accel)) if mode_accel else set()
+    if any(not a.args[1].is_zero for a in leftover):
+        raise ValueError("internal: a clearance law was not replaced in the mode-wise accelerations")
+    discontinuous = any(isinstance(a, Contact) for a in atoms)
+    return tuple(names), exprs, mode_accel, indicators, discontinuous
 
 
 def _scaled_equations(reduced: "ReducedModel", outputs: "list[sp.Expr]"):
@@ -182,7 +246,7 @@ def _scaled_equations(reduced: "ReducedModel", outputs: "list[sp.Expr]"):
         sp.Add(*[scaled(term) / (length * omega_h**2) for term in sp.Add.make_args(a)])
         for a in reduced.accelerations
     ]
-    return accel, [scaled(o) for o in outputs], (tau, omega_bar, states)
+    return accel, [scaled(o) for o in outputs], (tau, omega_bar, states), scaled
 
 
 def all_function_names(model: CasadiModel) -> list[str]:

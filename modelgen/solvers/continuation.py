@@ -20,9 +20,11 @@ of two steps):
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import wraps
 from typing import Callable, Protocol
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..errors import SolveError
 
@@ -45,7 +47,7 @@ class Settings:
     max_steps: int = 5000
     newton_tol: float = 1e-10
     newton_max_iter: int = 10
-    target_iterations: int = 3
+    target_iterations: int = 4
     lam_scale: float = 1.0
     locate_tol: float = 1e-10
     max_correction: float = 1.0  # a corrector that moves further than this times ds from the predictor ...
@@ -113,18 +115,31 @@ class _Corrector:
     def split(self, u):
         return u[:-1], u[-1] * self.settings.lam_scale
 
-    def newton_fixed_lam(self, x, lam):
-        for it in range(1, self.settings.newton_max_iter + 3):
-            R, Jx, _ = self.problem.jacobian(x, lam)
+    def newton_fixed_lam(self, x, lam, max_iterations: int = 60):
+        """Damped Newton at fixed lam for the start (its guess may be far: a settled time series, say)."""
+        tol = self.settings.newton_tol
+        R, Jx, _ = self.problem.jacobian(x, lam)
+        for it in range(1, max_iterations + 1):
             if not np.all(np.isfinite(R)):
                 raise SolveError(f"non-finite residual at lam = {lam:.8g}")
-            dx = np.linalg.lstsq(Jx, -R, rcond=None)[0]
-            x = x + dx
-            if np.max(np.abs(dx)) < self.settings.newton_tol * (1 + np.max(np.abs(x))):
-                R = self.problem.residual(x, lam)
-                if np.max(np.abs(R)) < 1e3 * self.settings.newton_tol * (1 + np.max(np.abs(x))):
-                    return x, it
-        raise SolveError(f"Newton did not converge at the start, lam = {lam:.8g}")
+            try:
+                dx = np.linalg.solve(Jx, -R)
+            except np.linalg.LinAlgError:
+                dx = np.linalg.lstsq(Jx, -R, rcond=None)[0]
+            norm = np.linalg.norm(R)
+            for _ in range(30):  # halve the step until the residual decreases (or the step is tiny)
+                trial = x + dx
+                R_trial, J_trial, _ = self.problem.jacobian(trial, lam)
+                if np.all(np.isfinite(R_trial)) and np.linalg.norm(R_trial) < norm or \
+                        np.max(np.abs(dx)) < tol * (1 + np.max(np.abs(x))):
+                    break
+                dx = dx / 2
+            x, R, Jx = trial, R_trial, J_trial
+            if np.max(np.abs(dx)) < tol * (1 + np.max(np.abs(x))) and \
+                    np.max(np.abs(R)) < 1e3 * tol * (1 + np.max(np.abs(x))):
+                return x, it
+        raise SolveError(f"Newton did not converge at the start, lam = {lam:.8g} "
+                         f"(residual {np.max(np.abs(R)):.3g} after {max_iterations} damped iterations)")
 
     def augmented(self, u):
         x, lam = self.split(u)
@@ -160,6 +175,19 @@ class _Corrector:
         return None
 
 
+def single_threaded_blas(function):
+    """Run with one BLAS thread: the matrices here are small, and a second BLAS thread that spins while
+    the other core is busy (a sweep, another job) slows a 100 x 100 solve from 0.1 ms to 50 ms."""
+
+    @wraps(function)
+    def wrapper(*args, **kwargs):
+        with threadpool_limits(limits=1, user_api="blas"):
+            return function(*args, **kwargs)
+
+    return wrapper
+
+
+@single_threaded_blas
 def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Settings,
                     direction: int = 1, monitor: Callable | None = None,
                     progress: Callable[[int, float], None] | None = None,

@@ -1,67 +1,152 @@
-"""Multi-harmonic balance with the alternating frequency-time scheme, as generated C.
+"""Multi-harmonic balance with the Fourier integrals split at the contact changes.
 
 For the second-order system y'' = g(tau, y, y', p) (the second half of the
 scaled right-hand side) the unknowns are the Fourier coefficients of y,
 C = [a_0, a_1, b_1, ..., a_H, b_H] per coordinate, of the base frequency
-w = Omega / nu (nu > 1: sub-harmonic, period-nu solutions). With
-theta_j = 2 pi j / N, tau_j = theta_j / w, sample matrix Q (N x 2H+1),
-projection P (2H+1 x N) and d/dtheta = D on coefficients:
+w = Omega / nu (nu > 1: sub-harmonic, period-nu solutions). With the phase
+theta = w tau of the base period, basis E(theta) and d/dtheta = D on
+coefficients, the residual is
 
-    R(X, Omega, p) = w^2 D^2 C - P g(tau_j, Q C, w Q D C, p)
+    R(C, Omega, p) = w^2 D^2 C - (1/pi) int_0^{2 pi} e(theta) g(theta / w, E C, w E D C, p) dtheta
 
-The nonlinear forces are evaluated at N >= 2H+1 samples (AFT). Residual and
-Jacobians come from CasADi's AD of one graph; the map over samples stays a loop
-in the generated C. Unknown layout: X = vec(C), coordinate-major.
+(e: the basis, 1/2 for the mean). The backlash force is piecewise linear in
+the mesh deflection, so a sampled (AFT) integral is only piecewise smooth in C
+and its continuation zigzags where the teeth start to separate. Here the
+integral is split exactly where a clearance's switching function (u - w or
+u + w) crosses zero, found as roots of the truncated series, and each smooth
+piece is integrated by Gauss-Legendre quadrature with enough nodes to be exact
+(to rounding) for an integrand with harmonics below N: ``0.35 K L + 12`` nodes
+on a piece of length L for K = N - 1, measured for cos(K theta). Without
+crossings the uniform N-point rule of AFT is used, which is exact for those
+integrands too. The residual is then the exact Fourier integral of the
+piecewise-smooth force, continuously differentiable in C (the crossings move
+smoothly with it and the force is continuous across them), whatever N beyond
+the integrand's bandwidth: N sets an accuracy, not a smoothness. The Jacobian is the
+exact derivative of that residual: the sample Jacobians of the model (one
+batch call of compiled C) projected by one dense product,
+dR_i/dC_j = w^2 D^2 delta_ij - P diag(g_y,ij) E - w P diag(g_v,ij) E D; a
+right-hand side that jumps at a crossing (damping in contact only) adds the
+boundary terms of the moving integration limits.
+
+Stability comes from the monodromy matrix of the variational equation along
+the harmonic-balance orbit, integrated by RK4 with the steps restarted at the
+crossings (each smooth piece's own Jacobian on its steps), optionally from
+Hill's method as a cross-check. Unknown layout: X = vec(C), coordinate-major.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Mapping
 
-import casadi as ca
 import numpy as np
 
 from ..errors import SolveError
-from ..numeric.casadi_model import CasadiModel
-from ..numeric.codegen import compile_source, compiler_or_warn, generate_c, load_functions
+from ..numeric.kernel import (BATCH_FWD, BATCH_JAC, BATCH_JAC_MODE, BATCH_RHS, BATCH_RHS_MODE, BATCH_SWITCH,
+                              BATCH_SWITCH_JAC, Kernel)
 from .stability import hill_exponents, multipliers_from_exponents
+
+STABILITY_METHODS = ("monodromy", "hill")
 
 
 def fourier_matrices(H: int, N: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sample matrix Q (N x 2H+1), projection P (2H+1 x N) and derivative D (d/dtheta)."""
+    """Sample matrix Q (N x 2H+1) on a uniform grid, projection P (2H+1 x N) and derivative D (d/dtheta)."""
     theta = 2 * np.pi * np.arange(N) / N
-    Q = np.ones((N, 2 * H + 1))
+    Q = basis(H, theta)
     P = np.full((2 * H + 1, N), 1.0 / N)
+    for k in range(1, H + 1):
+        P[2 * k - 1], P[2 * k] = 2 / N * np.cos(k * theta), 2 / N * np.sin(k * theta)
+    return Q, P, derivative_matrix(H)
+
+
+def derivative_matrix(H: int) -> np.ndarray:
+    """D with (a cos k theta + b sin k theta)' = k b cos - k a sin, on [a_0, a_1, b_1, ...]."""
     D = np.zeros((2 * H + 1, 2 * H + 1))
     for k in range(1, H + 1):
-        Q[:, 2 * k - 1], Q[:, 2 * k] = np.cos(k * theta), np.sin(k * theta)
-        P[2 * k - 1], P[2 * k] = 2 / N * np.cos(k * theta), 2 / N * np.sin(k * theta)
-        D[2 * k - 1, 2 * k] = k   # (a cos + b sin)' = k b cos - k a sin
+        D[2 * k - 1, 2 * k] = k
         D[2 * k, 2 * k - 1] = -k
-    return Q, P, D
+    return D
+
+
+def basis(H: int, theta: np.ndarray) -> np.ndarray:
+    """[1, cos theta, sin theta, ..., cos H theta, sin H theta] at each theta, shape (len(theta), 2H+1)."""
+    theta = np.asarray(theta, dtype=float)
+    angles = theta[:, None] * np.arange(1, H + 1)
+    E = np.empty((len(theta), 2 * H + 1))
+    E[:, 0] = 1.0
+    E[:, 1::2] = np.cos(angles)
+    E[:, 2::2] = np.sin(angles)
+    return E
 
 
 def check_discretisation(H: int, N: int, nu: int = 1) -> None:
     if int(H) != H or H < 1:
         raise SolveError(f"harmonic balance needs at least one harmonic (H >= 1), got {H}")
     if int(N) != N or N < 2 * H + 1:
-        raise SolveError(f"harmonic balance needs N >= 2H + 1 = {2 * H + 1} time samples, got {N}")
+        raise SolveError(f"harmonic balance needs N >= 2H + 1 = {2 * H + 1} quadrature nodes, got {N}")
     if int(nu) != nu or nu < 1:
         raise SolveError(f"the sub-harmonic order nu must be a positive integer, got {nu}")
 
 
+def default_samples(harmonics: int) -> int:
+    """N = 4H + 2: the quadrature is exact for integrand harmonics up to 4H + 1.
+
+    That covers the projection of a force with harmonics up to 3H (a cubic
+    stiffness) and of the gear meshes' k(t) f(u) (about 2H + 1 with a sine
+    stiffness); studies/hb_convergence.py measures the band edges against N.
+    """
+    return 4 * harmonics + 2
+
+
+def gauss_nodes(bandwidth: int, length: float) -> int:
+    """Gauss-Legendre nodes that integrate cos(K theta) over a piece of this length to about 1e-14."""
+    return int(np.ceil(0.35 * bandwidth * length)) + 12
+
+
+@dataclass(frozen=True)
+class Quadrature:
+    """Nodes, weights and basis of one residual evaluation, with the crossings that split the period."""
+
+    theta: np.ndarray          # (M,)
+    weights: np.ndarray        # (M,)
+    basis: np.ndarray          # (M, 2H+1)
+    crossings: np.ndarray      # (K,) phases where a switching function crosses zero
+    switches: np.ndarray       # (K,) which switching function
+
+
 @dataclass(frozen=True)
 class HarmonicBalance:
-    """The HB residual of one model at (H, N, nu), with its Jacobians and Hill matrix."""
+    """The HB residual of one model at (H, N, nu) on its kernel, with Jacobians and stability."""
 
-    model: CasadiModel
+    kernel: Kernel
     harmonics: int
     samples: int
     nu: int
-    c_name: str
-    functions: Mapping[str, ca.Function] = field(repr=False)
-    backend: str = "vm"
+    stability: str = "monodromy"
+    stability_steps: int = 100  # per base period: multipliers to about 1e-7 on the seed model
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        check_discretisation(self.harmonics, self.samples, self.nu)
+        if self.stability not in STABILITY_METHODS:
+            raise SolveError(f"stability must be one of {', '.join(STABILITY_METHODS)}, got '{self.stability}'")
+        H, N = self.harmonics, self.samples
+        uniform = 2 * np.pi * np.arange(N) / N
+        grid = 2 * np.pi * np.arange(self.root_grid) / self.root_grid
+        self._cache.update(
+            D=derivative_matrix(H), D2=derivative_matrix(H) @ derivative_matrix(H),
+            KD2=np.kron(np.eye(self.n_dof), derivative_matrix(H) @ derivative_matrix(H)),
+            uniform=uniform, uniform_weights=np.full(N, 2 * np.pi / N), uniform_basis=basis(H, uniform),
+            grid=grid, grid_basis=basis(H, grid), scale=np.r_[1 / (2 * np.pi), np.full(2 * H, 1 / np.pi)],
+            affine=_affine_switches(self.kernel), gauss={},
+        )
+
+    @property
+    def model(self):
+        return self.kernel.model
+
+    @property
+    def backend(self) -> str:
+        return self.kernel.backend
 
     @property
     def n_dof(self) -> int:
@@ -71,24 +156,12 @@ class HarmonicBalance:
     def n_unknowns(self) -> int:
         return self.n_dof * (2 * self.harmonics + 1)
 
-    def name(self, role: str) -> str:
-        return f"{self.c_name}_{role}"
+    @property
+    def root_grid(self) -> int:
+        """Samples per base period on which the crossings are bracketed (before they are refined)."""
+        return max(8 * (2 * self.harmonics + 1), 64)
 
-    def residual(self, X, omega: float, p) -> np.ndarray:
-        return np.array(self.functions[self.name("residual")](X, omega, p), dtype=float).ravel()
-
-    def jacobians(self, X, omega: float, p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """R, dR/dX, dR/dOmega."""
-        R, JX, Jw = self.functions[self.name("jacobian")](X, omega, p)
-        return np.array(R, dtype=float).ravel(), np.array(JX, dtype=float), np.array(Jw, dtype=float).ravel()
-
-    def parameter_jacobian(self, X, omega: float, p) -> np.ndarray:
-        """dR/dp (column 0, the excitation frequency, is zero: use dR/dOmega)."""
-        return np.array(self.functions[self.name("jacobian_p")](X, omega, p), dtype=float)
-
-    def hill_damping(self, X, omega: float, p) -> np.ndarray:
-        """Delta_1 of the Hill problem (J + lambda Delta_1 + lambda^2 I) q = 0."""
-        return np.array(self.functions[self.name("hill")](X, omega, p), dtype=float)
+    # ------------------------------------------------------------------ the orbit
 
     def coefficients(self, X) -> np.ndarray:
         """Fourier coefficients as a (2H+1, n_dof) array."""
@@ -97,14 +170,315 @@ class HarmonicBalance:
     def states_at(self, X, omega: float, theta: np.ndarray) -> np.ndarray:
         """Scaled states [y; y'] at phases theta of the base period, shape (len(theta), 2 n)."""
         C = self.coefficients(X)
-        H = self.harmonics
+        E = basis(self.harmonics, theta)
         w = omega / self.nu
-        basis = np.ones((len(theta), 2 * H + 1))
-        dbasis = np.zeros_like(basis)
-        for k in range(1, H + 1):
-            basis[:, 2 * k - 1], basis[:, 2 * k] = np.cos(k * theta), np.sin(k * theta)
-            dbasis[:, 2 * k - 1], dbasis[:, 2 * k] = -k * np.sin(k * theta), k * np.cos(k * theta)
-        return np.hstack([basis @ C, w * (dbasis @ C)])
+        return np.hstack([E @ C, w * (E @ self._cache["D"] @ C)])
+
+    def _switches_at(self, C, w, theta, p) -> np.ndarray:
+        E = basis(self.harmonics, theta)
+        states = np.hstack([E @ C, w * (E @ self._cache["D"] @ C)])
+        return self.kernel.batch(BATCH_SWITCH, np.zeros(len(theta)), states, p)
+
+    def crossings(self, X, omega: float, p) -> tuple[np.ndarray, np.ndarray]:
+        """Phases in [0, 2 pi) where a switching function of the orbit crosses zero, and which one."""
+        if self.model.n_switches == 0:
+            return np.zeros(0), np.zeros(0, dtype=int)
+        C, w = self.coefficients(X), omega / self.nu
+        if self._cache["affine"]:
+            return self._affine_crossings(C, w, p)
+        grid = self._cache["grid"]
+        S = self._switches_at(C, w, grid, p)
+        a_idx, which = _brackets(S)
+        if len(a_idx) == 0:
+            return np.zeros(0), np.zeros(0, dtype=int)
+        a = grid[a_idx]
+        b = a + 2 * np.pi / len(grid)
+        fa, fb = S[a_idx, which], S[(a_idx + 1) % len(grid), which]
+        side = np.zeros(len(a))
+        for _ in range(100):  # vectorised Illinois iteration on every bracket at once
+            th = (fb * a - fa * b) / (fb - fa)
+            bad = ~((th > a) & (th < b))
+            th[bad] = 0.5 * (a[bad] + b[bad])
+            ft = self._switches_at(C, w, th, p)[np.arange(len(th)), which]
+            same = (ft > 0) == (fb > 0)
+            b, fb, fa = np.where(same, th, b), np.where(same, ft, fb), np.where(same & (side == -1), fa / 2, fa)
+            a, fa, fb = np.where(~same, th, a), np.where(~same, ft, fa), np.where(~same & (side == 1), fb / 2, fb)
+            side = np.where(same, -1, 1)
+            if np.all((b - a < 1e-14) | (ft == 0)):
+                break
+        else:
+            raise SolveError(f"harmonic balance: the contact changes of the orbit at Omega/omega_h = {omega:.8g} "
+                             "could not be located")
+        return _sorted_roots(0.5 * (a + b), which)
+
+    def _affine_crossings(self, C, w, p):
+        """Switching functions affine in the state: each is a trigonometric polynomial of the phase;
+        its roots are bracketed on a grid and refined by safeguarded Newton steps on the polynomial."""
+        zero = np.zeros((1, 2 * self.n_dof))
+        p = np.asarray(p, dtype=float)
+        s0 = self.kernel.batch(BATCH_SWITCH, np.zeros(1), zero, p)[0]
+        G = self.kernel.batch(BATCH_SWITCH_JAC, np.zeros(1), zero, p)[0]
+        n, D = self.n_dof, self._cache["D"]
+        coeff = C @ G[:, :n].T + w * (D @ C) @ G[:, n:].T      # (2H+1, n_sw)
+        coeff[0] += s0
+        grid = self._cache["grid"]
+        S = self._cache["grid_basis"] @ coeff
+        a_idx, which = _brackets(S)
+        if len(a_idx) == 0:
+            return np.zeros(0), np.zeros(0, dtype=int)
+        step = 2 * np.pi / len(grid)
+        a, b = grid[a_idx], grid[a_idx] + step
+        fa = S[a_idx, which]
+        c, dc = coeff[:, which].T, (D @ coeff)[:, which].T         # (R, 2H+1)
+        th = a + step * fa / (fa - S[(a_idx + 1) % len(grid), which])
+        for _ in range(50):
+            E = basis(self.harmonics, th)
+            f, df = np.sum(E * c, axis=1), np.sum(E * dc, axis=1)
+            left = (f > 0) == (fa > 0)
+            a, b = np.where(left, th, a), np.where(left, b, th)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                new = th - f / df
+            outside = ~((new >= a) & (new <= b))  # Newton left the bracket: bisect instead
+            new[outside] = 0.5 * (a[outside] + b[outside])
+            converged = np.all((np.abs(new - th) < 1e-10) | (b - a < 1e-14))
+            th = new
+            if converged:  # quadratic convergence: the step after a 1e-10 correction is at rounding level
+                return _sorted_roots(th, which)
+        raise SolveError("harmonic balance: the contact changes of the orbit could not be located")
+
+    def quadrature(self, X, omega: float, p) -> Quadrature:
+        """The uniform N-point rule on a smooth orbit; Gauss nodes on each piece between crossings otherwise."""
+        crossings, switches = self.crossings(X, omega, p)
+        cache = self._cache
+        if len(crossings) == 0:
+            return Quadrature(cache["uniform"], cache["uniform_weights"], cache["uniform_basis"], crossings, switches)
+        a = crossings
+        b = np.append(crossings[1:], crossings[0] + 2 * np.pi)
+        thetas, weights = [], []
+        for lo, hi in zip(a, b):
+            q = gauss_nodes(self.samples - 1, hi - lo)
+            if q not in cache["gauss"]:
+                cache["gauss"][q] = np.polynomial.legendre.leggauss(q)
+            xi, wi = cache["gauss"][q]
+            half = 0.5 * (hi - lo)
+            thetas.append(0.5 * (lo + hi) + half * xi)
+            weights.append(half * wi)
+        theta = np.concatenate(thetas)
+        return Quadrature(theta, np.concatenate(weights), basis(self.harmonics, theta), crossings, switches)
+
+    # ------------------------------------------------------------------ residual and Jacobians
+
+    def _nodes(self, X, omega, p):
+        C, w = self.coefficients(X), omega / self.nu
+        q = self.quadrature(X, omega, p)
+        E = q.basis
+        ED = E @ self._cache["D"]
+        states = np.hstack([E @ C, w * (ED @ C)])
+        tau = q.theta / w
+        P = self._cache["scale"][:, None] * (E * q.weights[:, None]).T
+        return C, w, q, E, ED, states, tau, P
+
+    def residual(self, X, omega: float, p) -> np.ndarray:
+        C, w, _, _, _, states, tau, P = self._nodes(X, omega, p)
+        n = self.n_dof
+        g = self.kernel.batch(BATCH_RHS, tau, states, self._p(omega, p))[:, n:]
+        return (w**2 * (self._cache["D2"] @ C) - P @ g).T.ravel()
+
+    def _p(self, omega, p) -> np.ndarray:
+        q = np.array(p, dtype=float)
+        q[0] = omega
+        return q
+
+    def jacobians(self, X, omega: float, p, parameter: int | None = None):
+        """R, dR/dX and dR/dlam with lam = Omega (``parameter`` None) or p[parameter]."""
+        C, w, quad, E, ED, states, tau, P = self._nodes(X, omega, p)
+        n = self.n_dof
+        p = self._p(omega, p)
+        g = self.kernel.batch(BATCH_RHS, tau, states, p)[:, n:]
+        R = (w**2 * (self._cache["D2"] @ C) - P @ g).T.ravel()
+        J = self.kernel.batch(BATCH_JAC, tau, states, p)
+        JX = -self._projected(J[:, n:, :n], J[:, n:, n:], P, E, ED, w) + w**2 * self._cache["KD2"]
+        dp = np.zeros(len(p))
+        if parameter is None:
+            dp[0] = 1.0
+            rate = np.hstack([np.zeros((len(tau), n)), ED @ C / self.nu])
+            f_l = self.kernel.batch(BATCH_FWD, tau, states, p, -tau / omega, rate, dp)[:, n:]
+            Jl = (2 * w / self.nu * (self._cache["D2"] @ C) - P @ f_l).T.ravel()
+        else:
+            dp[parameter] = 1.0
+            f_l = self.kernel.batch(BATCH_FWD, tau, states, p, np.zeros(len(tau)), np.zeros_like(states), dp)[:, n:]
+            Jl = (-(P @ f_l)).T.ravel()
+        if self.model.discontinuous and len(quad.crossings):
+            JX, Jl = self._boundary_terms(C, w, omega, p, quad, JX, Jl, parameter)
+        return R, JX, Jl
+
+    def _projected(self, gy, gv, P, E, ED, w) -> np.ndarray:
+        """sum_j P_kj (gy_j,iq E_jl + w gv_j,iq (E D)_jl) as the (n m, n m) matrix with rows (i, k), columns (q, l).
+
+        Entries of the sample Jacobians that are the same at every node (the linear part of the model) are
+        projected at once (G kron P E); only the ones that vary along the orbit go through the node sum.
+        """
+        n, m, M = self.n_dof, 2 * self.harmonics + 1, len(E)
+        G = np.concatenate([gy, gv], axis=2)                       # (M, n, 2n)
+        G0 = G[0]
+        varying = np.any(np.abs(G - G0) > 1e-13 * (1 + np.abs(G0)), axis=0)   # (n, 2n)
+        PE, PED = P @ E, w * (P @ ED)
+        out = np.kron(G0[:, :n], PE) + np.kron(G0[:, n:], PED)   # rows (i, k), columns (q, l)
+        rows, cols = np.nonzero(varying)
+        if len(rows):
+            B = np.where((cols < n)[None, :, None], E[:, None, :], w * ED[:, None, :])   # (M, V, m)
+            T = (G[:, rows, cols] - G0[rows, cols])[:, :, None] * B                   # (M, V, m)
+            blocks = (P @ T.reshape(M, -1)).reshape(m, len(rows), m)                   # (k, v, l)
+            out = out.reshape(n, m, n, m)
+            np.add.at(out, (rows, slice(None), cols % n, slice(None)), blocks.transpose(1, 0, 2))
+            out = out.reshape(n * m, n * m)
+        return out
+
+    def parameter_jacobian(self, X, omega: float, p, index: int) -> np.ndarray:
+        """dR/dp[index]."""
+        return self.jacobians(X, omega, p, parameter=index)[2]
+
+    def _boundary_terms(self, C, w, omega, p, quad, JX, Jl, parameter):
+        """Moving integration limits: a jump [g] of the right-hand side at a crossing theta* adds
+        e(theta*) [g] dtheta*/dX (and dtheta*/dlam) to the Jacobians."""
+        n, H = self.n_dof, self.harmonics
+        theta = quad.crossings
+        E = basis(H, theta)
+        ED = E @ self._cache["D"]
+        EDD = ED @ self._cache["D"]
+        states = np.hstack([E @ C, w * (ED @ C)])
+        tau = theta / w
+        grads = self.kernel.batch(BATCH_SWITCH_JAC, tau, states, p)
+        before = (self._switches_at(C, w, theta - 1e-9, p) > 0).astype(float)
+        after = before.copy()
+        after[np.arange(len(theta)), quad.switches] = 1.0 - after[np.arange(len(theta)), quad.switches]
+        jump = (self.kernel.batch(BATCH_RHS_MODE, tau, states, p, indicators=after)
+                - self.kernel.batch(BATCH_RHS_MODE, tau, states, p, indicators=before))[:, n:]
+        for k in range(len(theta)):
+            grad = grads[k, quad.switches[k]]
+            gy, gv = grad[:n], grad[n:]
+            slope = gy @ (ED[k] @ C) + gv @ (w * (EDD[k] @ C))
+            if abs(slope) < 1e-14:
+                continue
+            dtheta_dX = -(np.outer(gy, E[k]) + w * np.outer(gv, ED[k])).ravel() / slope
+            row = np.outer(jump[k], self._cache["scale"] * E[k]).ravel()
+            JX = JX + np.outer(row, dtheta_dX)
+            if parameter is None:
+                dtheta_dl = -(gv @ (ED[k] @ C) / self.nu) / slope
+                Jl = Jl + row * dtheta_dl
+        return JX, Jl
+
+    # ------------------------------------------------------------------ stability
+
+    def multipliers(self, X, omega: float, p) -> np.ndarray:
+        """Floquet multipliers of the orbit over its period nu T."""
+        if self.stability == "hill":
+            return self.hill_multipliers(X, omega, p)
+        return np.linalg.eigvals(self.monodromy(X, omega, p))
+
+    def monodromy(self, X, omega: float, p) -> np.ndarray:
+        """Monodromy matrix of the variational equation along the HB orbit over one base period.
+
+        RK4 on dPhi/dtheta = J(theta / w, x(theta)) Phi / w with ``stability_steps`` uniform steps per base
+        period, restarted at every crossing; each step uses the Jacobian of its own smooth piece.
+        """
+        w = omega / self.nu
+        p = self._p(omega, p)
+        crossings, switches = self.crossings(X, omega, p)
+        S = self.stability_steps * self.nu
+        edges = np.union1d(2 * np.pi * np.arange(S + 1) / S, crossings)
+        a, b = edges[:-1], edges[1:]
+        h = b - a
+        stages = np.stack([a, 0.5 * (a + b), b], axis=1).ravel()
+        states = self.states_at(X, omega, stages)
+        n2 = 2 * self.n_dof
+        if self.model.n_switches:
+            middle = self.states_at(X, omega, 0.5 * (a + b))
+            piece = (self.kernel.batch(BATCH_SWITCH, np.zeros(len(a)), middle, p) > 0).astype(float)
+            J = self.kernel.batch(BATCH_JAC_MODE, stages / w, states, p, indicators=np.repeat(piece, 3, axis=0))
+        else:
+            J = self.kernel.batch(BATCH_JAC, stages / w, states, p)
+        J = J.reshape(len(a), 3, n2, n2) / w
+        A0, Ah, A1 = J[:, 0], J[:, 1], J[:, 2]
+        I = np.eye(n2)
+        hh = h[:, None, None]
+        K1 = A0
+        K2 = Ah @ (I + hh / 2 * K1)
+        K3 = Ah @ (I + hh / 2 * K2)
+        K4 = A1 @ (I + hh * K3)
+        steps = I + hh / 6 * (K1 + 2 * K2 + 2 * K3 + K4)
+        if self.model.discontinuous and len(crossings):
+            steps = self._with_saltation(steps, edges, crossings, switches, X, omega, p, piece)
+        return _ordered_product(steps)
+
+    def _with_saltation(self, steps, edges, crossings, switches, X, omega, p, piece):
+        """Insert the saltation matrix I + (f+ - f-) grad^T / (grad . f-) after each step that ends at a crossing."""
+        w = omega / self.nu
+        ends = np.searchsorted(edges, crossings) - 1  # the step ending at each crossing
+        states = self.states_at(X, omega, crossings)
+        tau = crossings / w
+        grads = self.kernel.batch(BATCH_SWITCH_JAC, tau, states, p)
+        before = piece[np.clip(ends, 0, len(piece) - 1)]
+        after = piece[(ends + 1) % len(piece)]
+        fm = self.kernel.batch(BATCH_RHS_MODE, tau, states, p, indicators=before)
+        fp = self.kernel.batch(BATCH_RHS_MODE, tau, states, p, indicators=after)
+        out = list(steps)
+        for k in sorted(range(len(crossings)), key=lambda k: -ends[k]):
+            grad = grads[k, switches[k]]
+            denom = grad @ fm[k]
+            if abs(denom) < 1e-300 or ends[k] < 0:
+                continue
+            saltation = np.eye(len(grad)) + np.outer(fp[k] - fm[k], grad) / denom
+            out[ends[k]] = saltation @ out[ends[k]]
+        return np.array(out)
+
+    def hill_multipliers(self, X, omega: float, p) -> np.ndarray:
+        """Floquet multipliers by Hill's method (the 2 n exponents picked from the Hill spectrum)."""
+        _, JX, _ = self.jacobians(X, omega, p)
+        exponents = hill_exponents(JX, self.hill_damping(X, omega, p), self.n_dof, self.harmonics,
+                                   omega / self.nu)
+        return multipliers_from_exponents(exponents, omega / self.nu)
+
+    def hill_damping(self, X, omega: float, p) -> np.ndarray:
+        """Delta_1 of the Hill problem (J + lambda Delta_1 + lambda^2 I) q = 0."""
+        _, w, _, E, _, states, tau, P = self._nodes(X, omega, p)
+        n = self.n_dof
+        gv = self.kernel.batch(BATCH_JAC, tau, states, self._p(omega, p))[:, n:, n:]
+        delta = -self._projected(gv, np.zeros_like(gv), P, E, E @ self._cache["D"], w)
+        return delta + np.kron(np.eye(n), 2 * w * self._cache["D"])
+
+
+def _brackets(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Grid intervals (index of the left end, cyclic) over which each column of S changes sign."""
+    return np.nonzero(np.sign(S) != np.sign(np.roll(S, -1, axis=0)))
+
+
+def _sorted_roots(theta: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    theta = np.mod(theta, 2 * np.pi)
+    order = np.argsort(theta)
+    return theta[order], which[order]
+
+
+def _affine_switches(kernel: Kernel) -> bool:
+    """Whether the switching functions are affine in the state (their Jacobian the same at random states)."""
+    n_sw = kernel.model.n_switches
+    if n_sw == 0:
+        return False
+    rng = np.random.default_rng(0)
+    p = np.array(kernel.model.parameter_defaults, dtype=float)
+    states = rng.normal(size=(3, kernel.n)) * 3
+    G = kernel.batch(BATCH_SWITCH_JAC, np.zeros(3), states, p)
+    return bool(np.allclose(G[1:], G[0], rtol=1e-13, atol=1e-13))
+
+
+def _ordered_product(steps: np.ndarray) -> np.ndarray:
+    """steps[-1] @ ... @ steps[0] by pairwise (tree) reduction: log2(K) batched products."""
+    mats = steps
+    while len(mats) > 1:
+        pairs = len(mats) // 2
+        product = mats[1:2 * pairs:2] @ mats[0:2 * pairs:2]
+        mats = np.concatenate([product, mats[2 * pairs:]]) if len(mats) % 2 else product
+    return mats[0]
 
 
 def from_time_series(states: np.ndarray, n_dof: int, H: int) -> np.ndarray:
@@ -122,106 +496,12 @@ def from_time_series(states: np.ndarray, n_dof: int, H: int) -> np.ndarray:
     return C.T.ravel()
 
 
-def build_harmonic_balance(model: CasadiModel, harmonics: int, samples: int | None = None,
-                           nu: int = 1) -> HarmonicBalance:
-    """HB residual, Jacobians and Hill matrix as CasADi functions (virtual machine until compiled).
-
-    The Jacobians are assembled from the model's AD Jacobians at the samples,
-    block by block: dR_i/dC_j = w^2 D^2 delta_ij - P diag(dg_i/dy_j) Q
-    - w P diag(dg_i/dy'_j) Q D, which keeps the generated C small (AD through
-    the dense Fourier matrices would not).
-    """
+def build_harmonic_balance(kernel: Kernel, harmonics: int, samples: int | None = None, nu: int = 1,
+                           stability: str = "monodromy", stability_steps: int = 100) -> HarmonicBalance:
+    """The harmonic balance of a model on its kernel (compiled C, or the Python kernel)."""
     H = int(harmonics)
     N = int(samples) if samples is not None else default_samples(H)
-    check_discretisation(H, N, nu)
-    n = model.n_dof
-    n_p = len(model.parameter_names)
-    m = 2 * H + 1
-    Q, P, D = fourier_matrices(H, N)
-    rhs, jac_x = model.function("rhs"), model.function("jac_x")
-    jac_p, jac_t = model.function("jac_p"), model.function("jac_t")
-    c_name = f"{model.c_name}_hb_H{H}_N{N}_nu{int(nu)}"
-
-    X = ca.MX.sym("X", n * m)
-    omega = ca.MX.sym("Omega")
-    p_in = ca.MX.sym("p", n_p)
-    p = ca.vertcat(omega, p_in[1:])  # the excitation frequency is Omega, whatever p[0] holds
-    w = omega / nu
-    Qm, Pm, Dm = ca.DM(Q), ca.DM(P), ca.DM(D)
-    C = ca.reshape(X, m, n)
-    Cd = w * ca.mtimes(Dm, C)
-    theta = ca.DM(2 * np.pi * np.arange(N) / N).T
-    times = theta / w
-    states = ca.vertcat(ca.mtimes(Qm, C).T, ca.mtimes(Qm, Cd).T)   # 2n x N
-    forces = rhs.map(N)(times, states, p)[n:, :]                    # n x N
-    R = ca.vec(w**2 * ca.mtimes(Dm @ Dm, C) - ca.mtimes(Pm, forces.T))
-    residual = ca.Function(f"{c_name}_residual", [X, omega, p_in], [R], ["X", "Omega", "p"], ["R"])
-
-    J = jac_x.map(N)(times, states, p)        # 2n x (2n N): block s is d rhs / dx at sample s
-    rows = []
-    hill_rows = []
-    QD = Qm @ Dm
-    for i in range(n):
-        row, hill_row = [], []
-        for j in range(n):
-            gy = J[n + i, j::2 * n]            # 1 x N: dg_i/dy_j at each sample
-            gv = J[n + i, n + j::2 * n]        # 1 x N: dg_i/dy'_j
-            Pgy = Pm * ca.repmat(gy, m, 1)
-            Pgv = Pm * ca.repmat(gv, m, 1)
-            block = -ca.mtimes(Pgy, Qm) - w * ca.mtimes(Pgv, QD)
-            damping = -ca.mtimes(Pgv, Qm)
-            if i == j:
-                block = block + w**2 * ca.DM(D @ D)
-                damping = damping + 2 * w * Dm
-            row.append(block)
-            hill_row.append(damping)
-        rows.append(ca.horzcat(*row))
-        hill_rows.append(ca.horzcat(*hill_row))
-    dR_dX = ca.vertcat(*rows)
-    delta1 = ca.vertcat(*hill_rows)
-    # dR/dOmega: w = Omega/nu enters through w^2 D^2, the sample times and the velocities.
-    gt = jac_t.map(N)(times, states, p)[n:, :]                       # n x N
-    velocity_rate = ca.mtimes(Qm, ca.mtimes(Dm, C)) / nu               # d(states velocity)/dOmega, N x n
-    force_rate = gt * ca.repmat(-times / omega, n, 1)
-    vel_terms = []
-    for i in range(n):
-        total = 0
-        for j in range(n):
-            total = total + J[n + i, n + j::2 * n] * velocity_rate[:, j].T
-        vel_terms.append(total)
-    Jp = jac_p.map(N)(times, states, p)        # 2n x (n_p N)
-    force_rate = force_rate + ca.vertcat(*vel_terms) + Jp[n:, 0::n_p]   # Omega is also p[0] of the model
-    dR_dw = ca.vec(2 * w / nu * ca.mtimes(Dm @ Dm, C) - ca.mtimes(Pm, force_rate.T))
-    dR_dp = ca.horzcat(ca.MX(n * m, 1), *[ca.vec(-ca.mtimes(Pm, Jp[n:, k::n_p].T)) for k in range(1, n_p)])
-    jacobian = ca.Function(
-        f"{c_name}_jacobian", [X, omega, p_in], [R, dR_dX, dR_dw], ["X", "Omega", "p"], ["R", "dR_dX", "dR_dOmega"],
-    )
-    jacobian_p = ca.Function(f"{c_name}_jacobian_p", [X, omega, p_in], [dR_dp], ["X", "Omega", "p"], ["dR_dp"])
-    hill = ca.Function(f"{c_name}_hill", [X, omega, p_in], [delta1], ["X", "Omega", "p"], ["Delta1"])
-    functions = {f.name(): f for f in (residual, jacobian, jacobian_p, hill)}
-    return HarmonicBalance(model, H, N, int(nu), c_name, functions)
-
-
-def default_samples(harmonics: int) -> int:
-    """At least 256 samples, and at least 4H + 1 rounded up to a power of two.
-
-    From studies/hb_convergence.py on the seed model (H = 10): with N = 64 the
-    AFT residual of the backlash force is too coarse and continuation stalls
-    near the lower fold; N = 128, 256, 512 put the folds at 1383.85/1436.07,
-    1383.85/1436.04 and 1383.82/1436.03 Hz.
-    """
-    needed = max(4 * harmonics + 1, 256)
-    return 1 << (needed - 1).bit_length()
-
-
-def compile_harmonic_balance(hb: HarmonicBalance) -> HarmonicBalance:
-    if not compiler_or_warn():
-        return hb
-    names = [hb.name(r) for r in ("residual", "jacobian", "jacobian_p", "hill")]
-    files = generate_c(hb.c_name, [hb.functions[n] for n in names])
-    library = compile_source(hb.c_name, files[f"{hb.c_name}.c"])
-    return HarmonicBalance(hb.model, hb.harmonics, hb.samples, hb.nu, hb.c_name,
-                           load_functions(names, library), backend="c")
+    return HarmonicBalance(kernel, H, N, int(nu), stability, int(stability_steps))
 
 
 class HBProblem:
@@ -247,14 +527,10 @@ class HBProblem:
         if self._last[0] == key:
             return self._last[1]
         omega, p = self._args(lam)
-        R, JX, Jw = self.hb.jacobians(x, omega, p)
-        result = (R, JX, Jw if self.index is None else self.hb.parameter_jacobian(x, omega, p)[:, self.index])
+        result = self.hb.jacobians(x, omega, p, self.index)
         self._last = (key, result)
         return result
 
     def multipliers(self, x, lam) -> np.ndarray:
         omega, p = self._args(lam)
-        _, JX, _ = self.jacobian(x, lam)
-        delta1 = self.hb.hill_damping(x, omega, p)
-        exponents = hill_exponents(JX, delta1, self.hb.n_dof, self.hb.harmonics, omega / self.hb.nu)
-        return multipliers_from_exponents(exponents, omega / self.hb.nu)
+        return self.hb.multipliers(x, omega, p)

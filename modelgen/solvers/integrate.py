@@ -15,16 +15,7 @@ import numpy as np
 
 from ..errors import SolveError
 from ..numeric.codegen import LoadedModel
-from .rk4 import PeriodMaps, check_steps
-
-
-class IntegrationError(SolveError):
-    """Non-finite state during integration; carries where it happened."""
-
-    def __init__(self, message: str, omega: float, period_index: int):
-        super().__init__(message)
-        self.omega = omega
-        self.period_index = period_index
+from .rk4 import IntegrationError, PeriodMaps, check_steps
 
 
 @dataclass(frozen=True)
@@ -61,30 +52,9 @@ class Trajectory:
         return self.poincare[-1]
 
 
-def _check_finite(x: np.ndarray, omega: float, period_index: int) -> None:
-    if not np.all(np.isfinite(x)):
-        t = period_index * 2 * np.pi / omega
-        raise IntegrationError(
-            f"non-finite state (NaN or overflow) at Omega = {omega:.6g} within period {period_index}, "
-            f"model time t <= {t:.6g}",
-            omega, period_index,
-        )
-
-
 def advance(maps: PeriodMaps, x0, p, periods: int) -> np.ndarray:
-    """State after ``periods`` excitation periods (blocks of ``maps.block`` where possible)."""
-    x = np.asarray(x0, dtype=float)
-    done = 0
-    while periods - done >= maps.block:
-        X = maps.periods(x, p)
-        done += maps.block
-        _check_finite(X[-1], float(p[0]), done)
-        x = X[-1]
-    while done < periods:
-        x = maps.period(x, p)
-        done += 1
-        _check_finite(x, float(p[0]), done)
-    return x
+    """State after ``periods`` excitation periods (one call of the kernel)."""
+    return maps.advance(x0, p, periods)
 
 
 def record(maps: PeriodMaps, x0, p, settle: int, periods: int) -> Trajectory:
@@ -93,22 +63,12 @@ def record(maps: PeriodMaps, x0, p, settle: int, periods: int) -> Trajectory:
         raise SolveError("record periods must be at least 1")
     if settle < 0:
         raise SolveError("settle periods must be non-negative")
-    x = advance(maps, x0, p, settle)
-    times, states, outputs, samples = [], [], [], []
-    period = 2 * np.pi / float(p[0])
-    for k in range(periods):
-        t, X, Y = maps.trajectory(x, p)
-        _check_finite(X, float(p[0]), settle + k + 1)
-        keep = slice(0, -1) if k < periods - 1 else slice(None)
-        times.append(t[keep] + k * period)
-        states.append(X[keep])
-        outputs.append(Y[keep])
-        x = X[-1]
-        samples.append(x)
+    x = maps.advance(x0, p, settle)
+    times, states, outputs = maps.trajectory(x, p, periods)
+    N = maps.steps_per_period
     return Trajectory(
-        omega=float(p[0]), times=np.concatenate(times), states=np.vstack(states), outputs=np.vstack(outputs),
-        poincare=np.array(samples), settle_periods=settle, record_periods=periods,
-        steps_per_period=maps.steps_per_period,
+        omega=float(p[0]), times=times, states=states, outputs=outputs, poincare=states[N::N],
+        settle_periods=settle, record_periods=periods, steps_per_period=N,
     )
 
 
@@ -129,6 +89,12 @@ class SweepPoint:
         return cls(trajectory.omega, Y.max(axis=0), Y.min(axis=0), Y.mean(axis=0),
                    np.sqrt(np.mean(Y**2, axis=0)), trajectory.poincare)
 
+    @classmethod
+    def measure(cls, maps: PeriodMaps, x0, p, settle: int, periods: int) -> "SweepPoint":
+        """Settle and record the statistics in one kernel call (no trajectory is kept)."""
+        _, stats, samples = maps.statistics(x0, p, settle, periods)
+        return cls(float(p[0]), stats[0], stats[1], stats[2], stats[3], samples)
+
 
 @dataclass(frozen=True)
 class SweepBranch:
@@ -142,6 +108,8 @@ class SweepBranch:
 def sweep(maps: PeriodMaps, p, omegas: Sequence[float], x0, settle: int, periods: int,
           direction: str = "up", progress: Callable[[int, int, float], None] | None = None) -> SweepBranch:
     """Sweep the excitation frequency, each point starting from the previous final state."""
+    if periods < 1:
+        raise SolveError("record periods must be at least 1")
     omegas = list(omegas) if direction == "up" else list(omegas)[::-1]
     x = np.asarray(x0, dtype=float)
     points = []
@@ -149,11 +117,11 @@ def sweep(maps: PeriodMaps, p, omegas: Sequence[float], x0, settle: int, periods
     for i, omega in enumerate(omegas):
         p[0] = omega
         try:
-            trajectory = record(maps, x, p, settle, periods)
+            point = SweepPoint.measure(maps, x, p, settle, periods)
         except IntegrationError as exc:
             return SweepBranch(direction, tuple(points), str(exc))
-        points.append(SweepPoint.of(trajectory))
-        x = trajectory.final_state
+        points.append(point)
+        x = point.poincare[-1]
         if progress is not None:
             progress(i + 1, len(omegas), float(omega))
     return SweepBranch(direction, tuple(points))

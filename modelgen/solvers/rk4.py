@@ -1,74 +1,36 @@
-"""Fixed-step RK4 period maps as CasADi graphs, generated as C.
+"""RK4 period maps of a model on its integration kernel (:mod:`modelgen.numeric.kernel`).
 
-One RK4 step advances the augmented state z = [t; x]. Everything in the step
-that depends on the parameters only (the step size h = 2 pi / (Omega N),
-damping coefficients, trigonometric functions of the helix angle...) is
-extracted once per call (``casadi.extract_parametric``), so the inner loop
-evaluates only state-dependent work. ``mapaccum`` repeats the step N times per
-mesh period and the period map M times, so one call of compiled C advances
-many periods and no Python runs per step.
-
-Functions (all on the scaled form, p[0] = Omega / omega_h):
-
-``<c>_period(x0, p) -> x_T``
-    one excitation period from t = 0 (the flow is T-periodic, so every period
-    can start at t = 0);
-``<c>_periods(x0, p) -> X``
-    ``block`` periods; column k is the state after period k + 1 (Poincare samples);
-``<c>_monodromy(x0, p) -> (x_T, M)``
-    one period and its Jacobian with respect to x0 (the monodromy matrix);
-``<c>_trajectory(x0, p) -> (Z, Y)``
-    one period with every step: Z = [t; x] at the N + 1 step times, Y the
-    model outputs there.
+A period of the excitation is N RK4 steps in the phase s = Omega t (step
+2 pi / N); the flow is T-periodic, so every period can start at s = 0. With
+``events`` every contact change of a clearance (a switching function crossing
+zero) is located inside its step and the step restarted there, which keeps the
+fourth order across the kinks of the backlash force; without, the kinks are
+crossed with fixed steps (second order there, and the speed of brute-force
+sweeps). Whole periods, trajectories and sweep statistics run in C; no Python
+runs per step.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Mapping
+from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
 from ..errors import SolveError
 from ..numeric.casadi_model import CasadiModel
-from ..numeric.codegen import compile_source, compiler_or_warn, generate_c, load_functions
+from ..numeric.kernel import BATCH_OUTPUTS, Kernel, KernelError, PythonKernel, build_kernel_functions, load_kernel
 
 MIN_STEPS_PER_PERIOD = 20
 DEFAULT_BLOCK = 10
 
 
-@dataclass(frozen=True)
-class PeriodMaps:
-    """RK4 period maps of one model at a fixed number of steps per period."""
+class IntegrationError(SolveError):
+    """Non-finite state (or a failed event location) during integration; carries where it happened."""
 
-    model: CasadiModel
-    steps_per_period: int
-    block: int
-    c_name: str
-    functions: Mapping[str, ca.Function] = field(repr=False)
-    backend: str = "vm"
-
-    def name(self, role: str) -> str:
-        return f"{self.c_name}_{role}"
-
-    def period(self, x0, p) -> np.ndarray:
-        return np.array(self.functions[self.name("period")](x0, p), dtype=float).ravel()
-
-    def periods(self, x0, p) -> np.ndarray:
-        """States after each of ``block`` periods, shape (block, n)."""
-        return np.array(self.functions[self.name("periods")](x0, p), dtype=float).T
-
-    def monodromy(self, x0, p) -> tuple[np.ndarray, np.ndarray]:
-        """State after one period and the monodromy matrix d x_T / d x0 (AD through the RK4 steps)."""
-        xT, M = self.functions[self.name("monodromy")](x0, p)
-        return np.array(xT, dtype=float).ravel(), np.array(M, dtype=float)
-
-    def trajectory(self, x0, p) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Times (N+1,), states (N+1, n) and outputs (N+1, n_out) over one period."""
-        Z, Y = self.functions[self.name("trajectory")](x0, p)
-        Z, Y = np.array(Z, dtype=float), np.array(Y, dtype=float)
-        return Z[0], Z[1:].T, Y.T
+    def __init__(self, message: str, omega: float, period_index: int):
+        super().__init__(message)
+        self.omega = omega
+        self.period_index = period_index
 
 
 def check_steps(steps_per_period: int) -> None:
@@ -76,58 +38,100 @@ def check_steps(steps_per_period: int) -> None:
         raise SolveError(f"steps per period must be an integer >= {MIN_STEPS_PER_PERIOD}, got {steps_per_period}")
 
 
-def rk4_step(model: CasadiModel, steps_per_period: int, c_name: str) -> tuple[ca.Function, ca.Function]:
-    """One RK4 step of z = [t; x] with h = 2 pi / (Omega N), split into hoisted coefficients c(p) and step(z, c, p)."""
-    rhs = model.function("rhs")
-    n, n_p = model.n_states, len(model.parameter_names)
-    z = ca.SX.sym("z", n + 1)
-    p = ca.SX.sym("p", n_p)
-    t, x = z[0], z[1:]
-    h = 2 * np.pi / (p[0] * int(steps_per_period))
-    k1 = rhs(t, x, p)
-    k2 = rhs(t + h / 2, x + h / 2 * k1, p)
-    k3 = rhs(t + h / 2, x + h / 2 * k2, p)
-    k4 = rhs(t + h, x + h * k3, p)
-    step_expr = ca.vertcat(t + h, x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
-    core, symbols, parametric = ca.extract_parametric(step_expr, p, {"extract_trivial": False})
-    c = ca.vertcat(*symbols) if symbols else ca.SX.sym("c", 0)
-    coefficients = ca.Function(f"{c_name}_coefficients", [p], [ca.vertcat(*parametric) if parametric else ca.SX(0, 1)])
-    # Bare parameters stay in the core; only computed parametric parts are hoisted.
-    step = ca.Function(f"{c_name}_step", [z, c, p], [ca.cse(core)])
-    return coefficients, step
+@dataclass(frozen=True)
+class PeriodMaps:
+    """Period maps of one model at N steps per period, on a compiled (or Python) kernel."""
+
+    kernel: Kernel
+    steps_per_period: int
+    block: int = DEFAULT_BLOCK
+    events: bool = False
+
+    def __post_init__(self) -> None:
+        check_steps(self.steps_per_period)
+
+    @property
+    def model(self) -> CasadiModel:
+        return self.kernel.model
+
+    @property
+    def backend(self) -> str:
+        return self.kernel.backend
+
+    @property
+    def step(self) -> float:
+        return 2 * np.pi / self.steps_per_period
+
+    def _run(self, action, p, periods_before: int = 0):
+        try:
+            return action()
+        except KernelError as exc:
+            period = periods_before + exc.step // self.steps_per_period + 1
+            omega = float(p[0])
+            if exc.code == 3:
+                t = period * 2 * np.pi / omega
+                message = (f"non-finite state (NaN or overflow) at Omega = {omega:.6g} within period {period}, "
+                           f"model time t <= {t:.6g}")
+            else:
+                message = f"{exc} (period {period})"
+            raise IntegrationError(message, omega, period) from None
+
+    def advance(self, x0, p, periods: int) -> np.ndarray:
+        """State after ``periods`` excitation periods."""
+        if periods == 0:
+            return np.array(x0, dtype=float)
+        N = self.steps_per_period
+        return self._run(lambda: self.kernel.advance(x0, p, 0.0, self.step, N * periods, self.events)[0], p)
+
+    def period(self, x0, p) -> np.ndarray:
+        return self.advance(x0, p, 1)
+
+    def periods(self, x0, p, count: int | None = None) -> np.ndarray:
+        """States after each of ``count`` (default ``block``) periods, shape (count, n)."""
+        count = self.block if count is None else count
+        N = self.steps_per_period
+        return self._run(lambda: self.kernel.advance(x0, p, 0.0, self.step, N * count, self.events, N)[1], p)
+
+    def monodromy(self, x0, p) -> tuple[np.ndarray, np.ndarray]:
+        """State after one period and the monodromy matrix d x_T / d x0 (product of the step Jacobians)."""
+        dp = np.zeros(len(p))
+        xT, Phi, _ = self._run(lambda: self.kernel.segment(x0, p, dp, 0.0, self.step, self.steps_per_period,
+                                                            self.events), p)
+        return xT, np.array(Phi)
+
+    def trajectory(self, x0, p, periods: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Model times (K,), states (K, n) and outputs (K, n_out) at the N periods + 1 grid points."""
+        N = self.steps_per_period
+        states, outputs = self._run(lambda: self.kernel.record(x0, p, 0.0, self.step, N * periods, self.events), p)
+        times = self.step * np.arange(N * periods + 1) / float(p[0])
+        return times, states, outputs
+
+    def statistics(self, x0, p, settle: int, periods: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Settle, then (max, min, mean, rms) of every output over the recorded grid points and the period-end states.
+
+        Returns the final state, a (4, n_out) array and the (periods, n) Poincare samples.
+        """
+        N = self.steps_per_period
+        x, stats, samples = self._run(
+            lambda: self.kernel.stats(x0, p, self.step, N * settle, N * periods, self.events, N), p)
+        count = N * periods + 1
+        mean = stats[2] / count
+        rms = np.sqrt(np.maximum(stats[3] / count, 0.0))
+        return x, np.array([stats[0], stats[1], mean, rms]), samples
+
+    def outputs(self, times, states, p) -> np.ndarray:
+        """Model outputs at given model times and states."""
+        return self.kernel.batch(BATCH_OUTPUTS, times, states, p)
 
 
-def build_period_maps(model: CasadiModel, steps_per_period: int, block: int = DEFAULT_BLOCK) -> PeriodMaps:
-    """CasADi period maps (evaluated by the virtual machine until compiled)."""
+def build_period_maps(model: CasadiModel, steps_per_period: int, block: int = DEFAULT_BLOCK,
+                      events: bool = False) -> PeriodMaps:
+    """Period maps on the Python kernel (CasADi virtual machine): no compiler needed."""
     check_steps(steps_per_period)
-    N = int(steps_per_period)
-    outputs = model.function("outputs")
-    n, n_p = model.n_states, len(model.parameter_names)
-    c_name = f"{model.c_name}_rk4_{N}"
-    coefficients, step = rk4_step(model, N, c_name)
-    accumulate = step.mapaccum(f"{c_name}_steps", N)
-
-    x0, pm = ca.MX.sym("x0", n), ca.MX.sym("p", n_p)
-    cm = coefficients(pm)
-    Z = accumulate(ca.vertcat(0, x0), cm, pm)
-    period = ca.Function(f"{c_name}_period", [x0, pm], [Z[1:, -1]], ["x0", "p"], ["xT"])
-    periods = period.mapaccum(f"{c_name}_periods", int(block))
-    periods = ca.Function(f"{c_name}_periods", [x0, pm], [periods(x0, pm)], ["x0", "p"], ["X"])
-    xT = Z[1:, -1]
-    monodromy = ca.Function(f"{c_name}_monodromy", [x0, pm], [xT, ca.jacobian(xT, x0)], ["x0", "p"], ["xT", "M"])
-    Z_full = ca.horzcat(ca.vertcat(0, x0), Z)
-    Y = outputs.map(N + 1)(Z_full[0, :], Z_full[1:, :], pm)
-    trajectory = ca.Function(f"{c_name}_trajectory", [x0, pm], [Z_full, Y], ["x0", "p"], ["Z", "Y"])
-    functions = {f.name(): f for f in (period, periods, trajectory, monodromy)}
-    return PeriodMaps(model, N, int(block), c_name, functions)
+    return PeriodMaps(PythonKernel(build_kernel_functions(model)), int(steps_per_period), int(block), events)
 
 
 def compile_period_maps(maps: PeriodMaps) -> PeriodMaps:
-    """Generate C for the period maps, compile (cached) and load them."""
-    if not compiler_or_warn():
-        return maps
-    names = [maps.name(r) for r in ("period", "periods", "trajectory", "monodromy")]
-    files = generate_c(maps.c_name, [maps.functions[n] for n in names])
-    library = compile_source(maps.c_name, files[f"{maps.c_name}.c"])
-    return PeriodMaps(maps.model, maps.steps_per_period, maps.block, maps.c_name,
-                      load_functions(names, library), backend="c")
+    """The same period maps on the compiled kernel (the Python one, with a warning, if there is no compiler)."""
+    kernel = load_kernel(maps.model)
+    return PeriodMaps(kernel, maps.steps_per_period, maps.block, maps.events)

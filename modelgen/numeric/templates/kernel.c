@@ -1,0 +1,418 @@
+
+/* ------------------------------------------------------------------------------------------------
+ * modelgen integration kernel for model '@MODEL@' (written by modelgen; the functions above are
+ * CasADi-generated). Fixed-step RK4 in the excitation phase s = Omega t (step ds = 2 pi / N per
+ * period), with optional location of every switching instant (a clearance law's argument crossing
+ * +-w) inside a step, the step restarted there; variational equations (the product of step
+ * Jacobians, with the saltation matrix at crossings of a discontinuous right-hand side); batch
+ * evaluation of the model functions for harmonic balance. No allocation, no global state.
+ *
+ * Status codes (info[0]): 0 ok, 1 a crossing that could not be located, 2 too many crossings in
+ * one step, 3 non-finite state. info[1] = switching function, info[2] = grid step.
+ * ---------------------------------------------------------------------------------------------- */
+
+#define NX @NX@
+#define NP @NP@
+#define NC @NC@
+#define NCM @NCM@
+#define NSW @NSW@
+#define NOUT @NOUT@
+#define DISCONT @DISCONT@
+#define SZ_ARG @SZ_ARG@
+#define SZ_RES @SZ_RES@
+#define SZ_IW @SZ_IW@
+#define SZ_W @SZ_W@
+#define NC_ALLOC (NC > 0 ? NC : 1)
+#define NCM_ALLOC (NCM > 0 ? NCM : 1)
+#define NSW_ALLOC (NSW > 0 ? NSW : 1)
+
+typedef struct {
+    const casadi_real *p, *dp;
+    casadi_real c[NC_ALLOC], dc[NC_ALLOC];    /* hoisted coefficients of the plain step, their derivative */
+    casadi_real cm[NCM_ALLOC], dcm[NCM_ALLOC]; /* the same for the mode-wise step */
+    int events;
+    int mode[NSW_ALLOC];                      /* sign of each switching function on the current piece */
+    casadi_real ind[NSW_ALLOC];               /* indicators [s_i > 0] of the current piece */
+    const casadi_real *arg[SZ_ARG];
+    casadi_real *res[SZ_RES];
+    casadi_int iw[SZ_IW];
+    casadi_real w[SZ_W];
+} mg_ctx;
+
+static void mg_init(mg_ctx *k, const casadi_real *p, const casadi_real *dp, int events) {
+    k->p = p;
+    k->dp = dp;
+    k->events = events && NSW > 0;
+    k->arg[0] = p;
+    k->res[0] = k->c; k->res[1] = k->cm;
+    @P@_coef(k->arg, k->res, k->iw, k->w, 0);
+    if (dp) {
+        k->arg[0] = p; k->arg[1] = dp;
+        k->res[0] = k->dc; k->res[1] = k->dcm;
+        @P@_coef_dir(k->arg, k->res, k->iw, k->w, 0);
+    }
+}
+
+static void mg_step(mg_ctx *k, casadi_real s, const casadi_real *x, casadi_real ds, casadi_real *out) {
+    k->arg[0] = &s; k->arg[1] = x; k->arg[2] = &ds; k->arg[3] = k->c; k->arg[4] = k->p;
+    k->res[0] = out;
+    @P@_step(k->arg, k->res, k->iw, k->w, 0);
+}
+
+static void mg_step_var(mg_ctx *k, casadi_real s, const casadi_real *x, casadi_real ds, casadi_real *out,
+                        casadi_real *A, casadi_real *b) {
+    k->arg[0] = &s; k->arg[1] = x; k->arg[2] = &ds; k->arg[3] = k->c; k->arg[4] = k->p;
+    k->arg[5] = k->dc; k->arg[6] = k->dp;
+    k->res[0] = out; k->res[1] = A; k->res[2] = b;
+    @P@_step_var(k->arg, k->res, k->iw, k->w, 0);
+}
+
+/* The same steps on the current smooth piece (clearance laws fixed by k->ind). */
+static void mg_step_mode(mg_ctx *k, casadi_real s, const casadi_real *x, casadi_real ds, casadi_real *out) {
+    k->arg[0] = &s; k->arg[1] = x; k->arg[2] = &ds; k->arg[3] = k->cm; k->arg[4] = k->p; k->arg[5] = k->ind;
+    k->res[0] = out;
+    @P@_step_mode(k->arg, k->res, k->iw, k->w, 0);
+}
+
+static void mg_step_mode_var(mg_ctx *k, casadi_real s, const casadi_real *x, casadi_real ds, casadi_real *out,
+                             casadi_real *A, casadi_real *b) {
+    k->arg[0] = &s; k->arg[1] = x; k->arg[2] = &ds; k->arg[3] = k->cm; k->arg[4] = k->p;
+    k->arg[5] = k->dcm; k->arg[6] = k->dp; k->arg[7] = k->ind;
+    k->res[0] = out; k->res[1] = A; k->res[2] = b;
+    @P@_step_mode_var(k->arg, k->res, k->iw, k->w, 0);
+}
+
+static void mg_switches(mg_ctx *k, const casadi_real *x, casadi_real *sw) {
+#if NSW > 0
+    k->arg[0] = x; k->arg[1] = k->p;
+    k->res[0] = sw;
+    @P@_switch(k->arg, k->res, k->iw, k->w, 0);
+#else
+    (void)k; (void)x; (void)sw;
+#endif
+}
+
+static void mg_outputs(mg_ctx *k, casadi_real s, const casadi_real *x, casadi_real *y) {
+    casadi_real t = s / k->p[0];
+    k->arg[0] = &t; k->arg[1] = x; k->arg[2] = k->p;
+    k->res[0] = y;
+    @P@_out(k->arg, k->res, k->iw, k->w, 0);
+}
+
+static int mg_finite(const casadi_real *x, int n) {
+    for (int i = 0; i < n; ++i)
+        if (!isfinite(x[i])) return 0;
+    return 1;
+}
+
+static void mg_set_modes(mg_ctx *k, const casadi_real *x) {
+#if NSW > 0
+    casadi_real sw[NSW];
+    mg_switches(k, x, sw);
+    for (int i = 0; i < NSW; ++i) {
+        k->mode[i] = sw[i] >= 0 ? 1 : -1;
+        k->ind[i] = k->mode[i] > 0;
+    }
+#else
+    (void)k; (void)x;
+#endif
+}
+
+/* Phi <- A Phi, sig <- A sig + b (column-major NX x NX). */
+static void mg_propagate(const casadi_real *A, const casadi_real *b, casadi_real *Phi, casadi_real *sig) {
+    casadi_real tmp[NX * NX], ts[NX];
+    for (int j = 0; j < NX; ++j) {
+        for (int i = 0; i < NX; ++i) {
+            casadi_real acc = 0;
+            for (int l = 0; l < NX; ++l) acc += A[i + l * NX] * Phi[l + j * NX];
+            tmp[i + j * NX] = acc;
+        }
+    }
+    for (int i = 0; i < NX; ++i) {
+        casadi_real acc = b[i];
+        for (int l = 0; l < NX; ++l) acc += A[i + l * NX] * sig[l];
+        ts[i] = acc;
+    }
+    for (int i = 0; i < NX * NX; ++i) Phi[i] = tmp[i];
+    for (int i = 0; i < NX; ++i) sig[i] = ts[i];
+}
+
+#if NSW > 0
+/* Illinois iteration for the fraction th in (0, 1] of a step of size h at which switching function i
+ * of the RK4 solution crosses zero; returns the end of the final bracket on the new side. */
+static int mg_locate(mg_ctx *k, int i, casadi_real s, const casadi_real *x, casadi_real h, casadi_real fa,
+                     casadi_real fb, casadi_real *theta, casadi_real *theta_old) {
+    casadi_real a = 0, b = 1, xt[NX], sw[NSW];
+    int side = 0;
+    for (int it = 0; it < 200; ++it) {
+        casadi_real th = (fb * a - fa * b) / (fb - fa);
+        if (!(th > a && th < b)) th = 0.5 * (a + b);
+        mg_step_mode(k, s, x, th * h, xt);
+        mg_switches(k, xt, sw);
+        casadi_real ft = sw[i];
+        if (!isfinite(ft)) return 1;
+        if (ft == 0 || (ft > 0) == (fb > 0)) {
+            b = th; fb = ft;
+            if (side == -1) fa *= 0.5;
+            side = -1;
+        } else {
+            a = th; fa = ft;
+            if (side == 1) fb *= 0.5;
+            side = 1;
+        }
+        if (b - a <= 1e-13 || fb == 0) {
+            *theta = b;
+            *theta_old = a;
+            return 0;
+        }
+    }
+    return 1;
+}
+#endif
+
+#if DISCONT
+/* Saltation at a crossing of switching function i at state xb (the piece has changed to k->ind,
+ * the old piece's indicators are ind_old). */
+static void mg_saltation(mg_ctx *k, int i, casadi_real s, const casadi_real *ind_old, const casadi_real *xb,
+                         casadi_real *Phi, casadi_real *sig) {
+    casadi_real fm[NX], fp[NX], grad[NSW * NX], ds_dlam[NSW], t = s / k->p[0];
+    k->arg[0] = &t; k->arg[1] = xb; k->arg[2] = k->p; k->arg[3] = ind_old; k->res[0] = fm;
+    @P@_rhs_mode(k->arg, k->res, k->iw, k->w, 0);
+    k->arg[0] = &t; k->arg[1] = xb; k->arg[2] = k->p; k->arg[3] = k->ind; k->res[0] = fp;
+    @P@_rhs_mode(k->arg, k->res, k->iw, k->w, 0);
+    k->arg[0] = xb; k->arg[1] = k->p; k->res[0] = grad;
+    @P@_switch_jac(k->arg, k->res, k->iw, k->w, 0);
+    if (k->dp) {
+        k->arg[0] = xb; k->arg[1] = k->p; k->arg[2] = k->dp; k->res[0] = ds_dlam;
+        @P@_switch_dir(k->arg, k->res, k->iw, k->w, 0);
+    } else {
+        for (int j = 0; j < NSW; ++j) ds_dlam[j] = 0;
+    }
+    casadi_real denom = 0;
+    for (int l = 0; l < NX; ++l) denom += grad[i + l * NSW] * fm[l];
+    if (fabs(denom) < 1e-300) return; /* grazing: no transversal crossing, no jump */
+    /* (f+ - f-) grad^T / (grad . f-): the same in model time and in phase (both scale with 1/Omega) */
+    casadi_real jump[NX];
+    for (int l = 0; l < NX; ++l) jump[l] = (fp[l] - fm[l]) / denom;
+    for (int j = 0; j < NX; ++j) {
+        casadi_real g = 0;
+        for (int l = 0; l < NX; ++l) g += grad[i + l * NSW] * Phi[l + j * NX];
+        for (int l = 0; l < NX; ++l) Phi[l + j * NX] += jump[l] * g;
+    }
+    casadi_real g = ds_dlam[i];
+    for (int l = 0; l < NX; ++l) g += grad[i + l * NSW] * sig[l];
+    for (int l = 0; l < NX; ++l) sig[l] += jump[l] * g;
+}
+#endif
+
+/* One grid step of size ds from phase s; x is updated in place. With Phi/sig (not NULL) the
+ * sensitivities are carried along. Crossings of the switching functions are located and the
+ * step is restarted at each one. */
+static int mg_grid_step(mg_ctx *k, casadi_real s, casadi_real *x, casadi_real ds, casadi_real *Phi,
+                        casadi_real *sig, int *info) {
+    casadi_real xe[NX], A[NX * NX], b[NX];
+    if (!k->events) {
+        if (Phi) {
+            mg_step_var(k, s, x, ds, xe, A, b);
+            mg_propagate(A, b, Phi, sig);
+        } else {
+            mg_step(k, s, x, ds, xe);
+        }
+        for (int i = 0; i < NX; ++i) x[i] = xe[i];
+        return 0;
+    }
+#if NSW > 0
+    casadi_real rem = ds, sc = s, sw0[NSW], sw1[NSW];
+    for (int restart = 0; restart <= 4 * NSW + 8; ++restart) {
+        if (Phi) mg_step_mode_var(k, sc, x, rem, xe, A, b);
+        else mg_step_mode(k, sc, x, rem, xe);
+        mg_switches(k, xe, sw1);
+        int crossed = 0;
+        for (int i = 0; i < NSW; ++i)
+            if (sw1[i] != 0 && (sw1[i] > 0 ? 1 : -1) != k->mode[i]) crossed = 1;
+        if (!crossed) {
+            if (Phi) mg_propagate(A, b, Phi, sig);
+            for (int i = 0; i < NX; ++i) x[i] = xe[i];
+            return 0;
+        }
+        mg_switches(k, x, sw0);
+        casadi_real first = 2;
+        int which = -1;
+        for (int i = 0; i < NSW; ++i) {
+            if (sw1[i] == 0 || (sw1[i] > 0 ? 1 : -1) == k->mode[i]) continue;
+            casadi_real th, th_old;
+            /* at the start, s_i lies on its mode's side (or at zero, having just crossed) */
+            casadi_real fa = sw0[i] * k->mode[i] > 0 ? sw0[i] : (k->mode[i] > 0 ? 1e-300 : -1e-300);
+            if (mg_locate(k, i, sc, x, rem, fa, sw1[i], &th, &th_old)) {
+                info[0] = 1; info[1] = i;
+                return 1;
+            }
+            if (th < first) { first = th; which = i; }
+        }
+        casadi_real h = first * rem, xb[NX];
+        if (Phi) {
+            mg_step_mode_var(k, sc, x, h, xb, A, b);
+            mg_propagate(A, b, Phi, sig);
+        } else {
+            mg_step_mode(k, sc, x, h, xb);
+        }
+        for (int i = 0; i < NX; ++i) x[i] = xb[i];
+#if DISCONT
+        casadi_real ind_old[NSW];
+        for (int i = 0; i < NSW; ++i) ind_old[i] = k->ind[i];
+#endif
+        k->mode[which] = -k->mode[which];
+        mg_switches(k, x, sw0);
+        for (int i = 0; i < NSW; ++i)  /* others that crossed at the same instant */
+            if (i != which && sw0[i] != 0 && (sw0[i] > 0 ? 1 : -1) != k->mode[i]) k->mode[i] = -k->mode[i];
+        for (int i = 0; i < NSW; ++i) k->ind[i] = k->mode[i] > 0;
+#if DISCONT
+        if (Phi) mg_saltation(k, which, sc + h, ind_old, x, Phi, sig);
+#endif
+        sc += h;
+        rem -= h;
+        if (rem <= 1e-15 * ds) return 0;
+    }
+    info[0] = 2;
+    return 2;
+#else
+    (void)info;
+    return 0;
+#endif
+}
+
+static void mg_identity(casadi_real *Phi, casadi_real *sig) {
+    for (int i = 0; i < NX * NX; ++i) Phi[i] = 0;
+    for (int i = 0; i < NX; ++i) { Phi[i + i * NX] = 1; sig[i] = 0; }
+}
+
+/* Advance n_steps grid steps; every sample_every steps (if > 0) store the state in samples. */
+CASADI_SYMBOL_EXPORT int @P@_mg_advance(const casadi_real *p, casadi_real *x, casadi_real s0, casadi_real ds,
+                                        long n_steps, int events, long sample_every, casadi_real *samples,
+                                        int *info) {
+    mg_ctx k;
+    mg_init(&k, p, 0, events);
+    info[0] = info[1] = info[2] = 0;
+    if (k.events) mg_set_modes(&k, x);
+    long stored = 0;
+    for (long j = 0; j < n_steps; ++j) {
+        if (mg_grid_step(&k, s0 + j * ds, x, ds, 0, 0, info)) { info[2] = (int)j; return info[0]; }
+        if (!mg_finite(x, NX)) { info[0] = 3; info[2] = (int)j; return 3; }
+        if (sample_every > 0 && (j + 1) % sample_every == 0) {
+            for (int i = 0; i < NX; ++i) samples[stored * NX + i] = x[i];
+            ++stored;
+        }
+    }
+    return 0;
+}
+
+/* Record the state (and outputs, if not NULL) at the n_steps + 1 grid points. */
+CASADI_SYMBOL_EXPORT int @P@_mg_record(const casadi_real *p, casadi_real *x, casadi_real s0, casadi_real ds,
+                                       long n_steps, int events, casadi_real *states, casadi_real *outputs,
+                                       int *info) {
+    mg_ctx k;
+    mg_init(&k, p, 0, events);
+    info[0] = info[1] = info[2] = 0;
+    if (k.events) mg_set_modes(&k, x);
+    for (long j = 0; j <= n_steps; ++j) {
+        if (j > 0) {
+            if (mg_grid_step(&k, s0 + (j - 1) * ds, x, ds, 0, 0, info)) { info[2] = (int)j; return info[0]; }
+            if (!mg_finite(x, NX)) { info[0] = 3; info[2] = (int)j; return 3; }
+        }
+        for (int i = 0; i < NX; ++i) states[j * NX + i] = x[i];
+        if (outputs) mg_outputs(&k, s0 + j * ds, x, outputs + j * NOUT);
+    }
+    return 0;
+}
+
+/* Settle, then record per-output max, min, sum and sum of squares over the grid points of the
+ * recorded steps (the first recorded point included) and the state every sample_every steps. */
+CASADI_SYMBOL_EXPORT int @P@_mg_stats(const casadi_real *p, casadi_real *x, casadi_real ds, long settle_steps,
+                                      long record_steps, int events, long sample_every, casadi_real *stats,
+                                      casadi_real *samples, int *info) {
+    mg_ctx k;
+    casadi_real y[NOUT > 0 ? NOUT : 1];
+    mg_init(&k, p, 0, events);
+    info[0] = info[1] = info[2] = 0;
+    if (k.events) mg_set_modes(&k, x);
+    for (long j = 0; j < settle_steps; ++j) {
+        if (mg_grid_step(&k, j * ds, x, ds, 0, 0, info)) { info[2] = (int)j; return info[0]; }
+        if (!mg_finite(x, NX)) { info[0] = 3; info[2] = (int)j; return 3; }
+    }
+    long stored = 0;
+    casadi_real s0 = settle_steps * ds;
+    for (long j = 0; j <= record_steps; ++j) {
+        if (j > 0) {
+            if (mg_grid_step(&k, s0 + (j - 1) * ds, x, ds, 0, 0, info)) {
+                info[2] = (int)(settle_steps + j);
+                return info[0];
+            }
+            if (!mg_finite(x, NX)) { info[0] = 3; info[2] = (int)(settle_steps + j); return 3; }
+            if (sample_every > 0 && j % sample_every == 0) {
+                for (int i = 0; i < NX; ++i) samples[stored * NX + i] = x[i];
+                ++stored;
+            }
+        }
+        mg_outputs(&k, s0 + j * ds, x, y);
+        for (int i = 0; i < NOUT; ++i) {
+            if (j == 0 || y[i] > stats[i]) stats[i] = y[i];
+            if (j == 0 || y[i] < stats[NOUT + i]) stats[NOUT + i] = y[i];
+            if (j == 0) { stats[2 * NOUT + i] = 0; stats[3 * NOUT + i] = 0; }
+            stats[2 * NOUT + i] += y[i];
+            stats[3 * NOUT + i] += y[i] * y[i];
+        }
+    }
+    return 0;
+}
+
+/* Advance n_steps with the variational equations: Phi = dx_end/dx0 and sig = dx_end/dlam along the
+ * parameter direction dp (Phi column-major). */
+CASADI_SYMBOL_EXPORT int @P@_mg_segment(const casadi_real *p, const casadi_real *dp, casadi_real *x,
+                                        casadi_real s0, casadi_real ds, long n_steps, int events,
+                                        casadi_real *Phi, casadi_real *sig, int *info) {
+    mg_ctx k;
+    mg_init(&k, p, dp, events);
+    info[0] = info[1] = info[2] = 0;
+    mg_identity(Phi, sig);
+    if (k.events) mg_set_modes(&k, x);
+    for (long j = 0; j < n_steps; ++j) {
+        if (mg_grid_step(&k, s0 + j * ds, x, ds, Phi, sig, info)) { info[2] = (int)j; return info[0]; }
+        if (!mg_finite(x, NX)) { info[0] = 3; info[2] = (int)j; return 3; }
+    }
+    return 0;
+}
+
+/* Batch evaluation in model time t (harmonic balance): which = 0 rhs (M x NX), 1 jac_x (M x NX x NX,
+ * each column-major), 2 directional derivative along (dt_j, dx_j, dp) (M x NX), 3 outputs (M x NOUT),
+ * 4 switching functions (M x NSW), 5 their Jacobians (M x NSW x NX, each column-major); on the smooth
+ * piece given by the indicators ind (M x NSW): 6 jac_x (M x NX x NX), 7 rhs (M x NX). */
+CASADI_SYMBOL_EXPORT int @P@_mg_batch(int which, long M, const casadi_real *t, const casadi_real *X,
+                                      const casadi_real *p, const casadi_real *dt, const casadi_real *dX,
+                                      const casadi_real *dp, const casadi_real *ind, casadi_real *out) {
+    const casadi_real *arg[SZ_ARG];
+    casadi_real *res[SZ_RES];
+    casadi_int iw[SZ_IW];
+    casadi_real w[SZ_W];
+    long width = which == 0 || which == 2 || which == 7 ? NX : which == 1 || which == 6 ? NX * NX
+               : which == 3 ? NOUT : which == 4 ? NSW : NSW * NX;
+    for (long j = 0; j < M; ++j) {
+        res[0] = out + j * width;
+        switch (which) {
+        case 0: arg[0] = t + j; arg[1] = X + j * NX; arg[2] = p; @P@_rhs(arg, res, iw, w, 0); break;
+        case 1: arg[0] = t + j; arg[1] = X + j * NX; arg[2] = p; @P@_jac(arg, res, iw, w, 0); break;
+        case 2: arg[0] = t + j; arg[1] = X + j * NX; arg[2] = p; arg[3] = dt + j; arg[4] = dX + j * NX;
+                arg[5] = dp; @P@_fwd(arg, res, iw, w, 0); break;
+        case 3: arg[0] = t + j; arg[1] = X + j * NX; arg[2] = p; @P@_out(arg, res, iw, w, 0); break;
+#if NSW > 0
+        case 4: arg[0] = X + j * NX; arg[1] = p; @P@_switch(arg, res, iw, w, 0); break;
+        case 5: arg[0] = X + j * NX; arg[1] = p; @P@_switch_jac(arg, res, iw, w, 0); break;
+        case 6: arg[0] = t + j; arg[1] = X + j * NX; arg[2] = p; arg[3] = ind + j * NSW;
+                @P@_jac_mode(arg, res, iw, w, 0); break;
+        case 7: arg[0] = t + j; arg[1] = X + j * NX; arg[2] = p; arg[3] = ind + j * NSW;
+                @P@_rhs_mode(arg, res, iw, w, 0); break;
+#endif
+        default: return 1;
+        }
+    }
+    return 0;
+}
