@@ -29,6 +29,14 @@ class ModelDefinition:
     table: ParameterTable
     builder: "Callable[[ParameterValues], LagrangianSpec] | str"
     variant: Callable[[ParameterValues], str] = lambda values: ""
+    source: str | None = None  # what identifies the definition in the derivation cache (a file's hash)
+
+    @property
+    def cache_identity(self) -> str | None:
+        """Identity for :mod:`modelgen.numeric.model_cache`: built-ins by name, files by content; None: not cached."""
+        if self.source is not None:
+            return self.source
+        return f"builtin:{self.name}" if BUILTIN.get(self.name) is self else None
 
     def build(self, values: ParameterValues) -> "LagrangianSpec":
         """The model's Lagrangian at these values (a builder given as ``"module:function"`` is imported now)."""

@@ -106,22 +106,55 @@ class Model:
         return reduce(self.symbolic)
 
     @cached_property
+    def derivation_key(self) -> str | None:
+        """Key of the derived equations in the cache (None: this model is derived every time)."""
+        from .numeric.model_cache import derivation_key
+
+        return derivation_key(self.definition, self.values)
+
+    def _stage(self, stage: str, build) -> CasadiModel:
+        """A numeric model from the derivation cache, or built (from SymPy) and stored there."""
+        from .numeric import model_cache
+
+        key = self.derivation_key
+        if key is not None:
+            data = model_cache.load(key, stage)
+            model = model_cache.casadi_from_data(data, self.values) if data is not None else None
+            if model is not None:
+                return model
+        model = build()
+        if key is not None:
+            model_cache.store(key, stage, model_cache.casadi_to_data(model))
+        return model
+
+    @cached_property
     def casadi(self) -> CasadiModel:
-        return build_casadi_model(self.reduced, self.name)
+        return self._stage("casadi", lambda: build_casadi_model(self.reduced, self.name))
 
     @cached_property
     def mean_casadi(self) -> CasadiModel:
         """Time-averaged model (mean mesh stiffness), clearances kept: for statics."""
-        from .symbolic.reduce import time_averaged
-
-        return build_casadi_model(time_averaged(self.reduced), self.name + "-mean")
+        return self._stage("mean", lambda: build_casadi_model(_time_averaged(self.reduced), self.name + "-mean"))
 
     @cached_property
     def linear_casadi(self) -> CasadiModel:
         """Time-averaged, in-contact model: linear, for natural frequencies and modes."""
-        from .symbolic.reduce import time_averaged
+        return self._stage("linear", lambda: build_casadi_model(_time_averaged(self.reduced, contact_everywhere=True),
+                                                                 self.name + "-linear"))
 
-        return build_casadi_model(time_averaged(self.reduced, contact_everywhere=True), self.name + "-linear")
+    @cached_property
+    def rigid_body_mode_count(self) -> int:
+        """Number of rigid-body modes the reduction removed (from the cache when the model is cached)."""
+        from .numeric import model_cache
+
+        key = self.derivation_key
+        data = model_cache.load(key, "summary") if key is not None else None
+        if data is not None and isinstance(data.get("rigid_body_modes"), int):
+            return data["rigid_body_modes"]
+        count = len(self.reduced.rigid_body_modes)
+        if key is not None:
+            model_cache.store(key, "summary", {"format": model_cache.FORMAT, "rigid_body_modes": count})
+        return count
 
     def compiled(self, warn=None) -> LoadedModel:
         """Generated C, compiled and loaded (virtual machine if there is no compiler)."""
@@ -136,8 +169,8 @@ class Model:
 
         key = "_kernel" if compiled else "_kernel_vm"
         if key not in self.__dict__:
-            self.__dict__[key] = load_kernel(self.casadi) if compiled else PythonKernel(
-                build_kernel_functions(self.casadi))
+            self.__dict__[key] = load_kernel(self.casadi, identity=self.derivation_key) if compiled else \
+                PythonKernel(build_kernel_functions(self.casadi))
         return self.__dict__[key]
 
     def period_maps(self, steps_per_period: int = 200, compiled: bool = True, events: bool = False):
@@ -201,6 +234,12 @@ class Model:
     def parameters(self) -> dict[str, float]:
         """Numeric parameter values by name, as the generated functions take them."""
         return {s.name: self.spec.parameter_values[s.name] for s in self.spec.parameters}
+
+
+def _time_averaged(reduced, contact_everywhere: bool = False):
+    from .symbolic.reduce import time_averaged
+
+    return time_averaged(reduced, contact_everywhere=contact_everywhere)
 
 
 def load_model(

@@ -48,7 +48,7 @@ def modes(model: Model, static: StaticResult | None = None) -> "ModesResult":
     _, linear = linear_models(model)
     p = linear.model.parameter_vector(0.0)
     static = static if static is not None else model.static()
-    return natural_modes(linear, p, len(model.reduced.rigid_body_modes), about=static.state)
+    return natural_modes(linear, p, model.rigid_body_mode_count, about=static.state)
 
 
 def natural_modes(linear: LoadedModel, p: np.ndarray, rigid_body_modes: int = 0,

@@ -91,7 +91,8 @@ def shooting_response(model: Model, omega_min: float, omega_max: float, steps: i
             if any(_passes_near(branch_, event.point, parent_shooting.n_states, settings.ds_max)
                    for nu, branch_ in traced if nu == 2 * parent_shooting.nu):
                 continue
-            child = _switch(model, parent_shooting, parent_problem, event.point, settings, p, progress)
+            others = tuple(e.point.lam for e in parent.events if e.kind == "period-doubling" and e is not event)
+            child = _switch(model, parent_shooting, parent_problem, event.point, settings, p, progress, others)
             if child is None:
                 continue
             child_shooting, child_problem, child_branch = child
@@ -109,8 +110,13 @@ def _passes_near(branch: Branch, point, n: int, ds: float) -> bool:
     return any(np.linalg.norm(np.concatenate([pt.x[:n], [pt.lam]]) - target) < 5 * ds for pt in branch.points[5:])
 
 
-def _switch(model, shooting: Shooting, problem: ShootingProblem, point, settings: Settings, p, progress):
-    """Start the period-2 branch at a period doubling along the Floquet vector of the multiplier -1."""
+def _switch(model, shooting: Shooting, problem: ShootingProblem, point, settings: Settings, p, progress,
+            other_doublings: tuple[float, ...] = ()):
+    """Start the period-2 branch at a period doubling along the Floquet vector of the multiplier -1.
+
+    It ends where it meets a period-1 branch again: a branch point of the doubled problem, which at another
+    period doubling of the parent (``other_doublings``) shows as a vertical tangent.
+    """
     n = shooting.n_states
     monodromy = problem.monodromy(point.x, point.lam)
     values, vectors = np.linalg.eig(monodromy)
@@ -135,7 +141,8 @@ def _switch(model, shooting: Shooting, problem: ShootingProblem, point, settings
     # The period-2 branch ends where it meets a period-1 branch again (a branch point of the doubled problem).
     # A small first step: a full step along the unit Floquet vector can overshoot a small-amplitude orbit and
     # converge far along the new branch, leaving its start near the bifurcation untraced.
-    child_settings = replace(settings, ds=max(settings.ds / 20, settings.ds_min), stop_at=("branch-point",))
+    child_settings = replace(settings, ds=max(settings.ds / 20, settings.ds_min), stop_at=("branch-point",),
+                             stop_at_lam=other_doublings)
     branch = continue_branch(child_problem, x0, point.lam, child_settings, 1, child_problem.multipliers, progress,
                              start_tangent=tangent)
     if len(branch.points) < 3:

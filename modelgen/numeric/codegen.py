@@ -9,6 +9,7 @@ place with ``os.replace``, so concurrent processes never load a partial file.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import platform
@@ -162,6 +163,7 @@ def cache_dir() -> Path:
     return Path(base) / "modelgen"
 
 
+@functools.lru_cache(maxsize=8)
 def _compiler_identity(compiler: str) -> str:
     try:
         version = subprocess.run([compiler, "--version"], capture_output=True, text=True, timeout=30).stdout
@@ -195,19 +197,49 @@ def compile_library(generated: GeneratedSource, flags: tuple[str, ...] = COMPILE
     return compile_source(generated.model.c_name, generated.files[generated.source_name], flags, compiler)
 
 
+LIBRARY_SUFFIX = ".dylib" if sys.platform == "darwin" else ".so"
+
+
+def _alias_path(c_name: str, alias: str, compiler: str, flags: tuple[str, ...]) -> Path:
+    return cache_dir() / f"lib{c_name}-{build_key(alias.encode(), compiler, flags)}-id{LIBRARY_SUFFIX}"
+
+
+def cached_library(c_name: str, alias: str, flags: tuple[str, ...] = COMPILE_FLAGS) -> Path | None:
+    """A library compiled before under ``alias`` (a key that determines its source), if there is one."""
+    compiler = find_compiler()
+    if compiler is None:
+        return None
+    path = _alias_path(c_name, alias, compiler, flags)
+    return path if path.exists() else None
+
+
 def compile_source(c_name: str, source: bytes, flags: tuple[str, ...] = COMPILE_FLAGS,
-                   compiler: str | None = None) -> Path:
-    """Compile one C translation unit into a cached shared library and return its path."""
+                   compiler: str | None = None, alias: str | None = None) -> Path:
+    """Compile one C translation unit into a cached shared library and return its path.
+
+    With ``alias`` the library is also filed under that key (see :func:`cached_library`).
+    """
     compiler = compiler or find_compiler()
     if compiler is None:
         raise BuildError("no C compiler found (set CC or install gcc)")
     key = build_key(source, compiler, flags)
     directory = cache_dir()
     directory.mkdir(parents=True, exist_ok=True)
-    suffix = ".dylib" if sys.platform == "darwin" else ".so"
-    library = directory / f"lib{c_name}-{key}{suffix}"
+    library = directory / f"lib{c_name}-{key}{LIBRARY_SUFFIX}"
+    if alias is not None:
+        aliased = _alias_path(c_name, alias, compiler, flags)
+        if not aliased.exists():
+            _compile(c_name, source, compiler, flags, directory, aliased, library)
+        return aliased
     if library.exists():
         return library
+    _compile(c_name, source, compiler, flags, directory, library)
+    return library
+
+
+def _compile(c_name: str, source: bytes, compiler: str, flags: tuple[str, ...], directory: Path, *targets: Path):
+    """Compile into a temporary file, then move it into place under each target name (atomic)."""
+    library = targets[0]
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
         src = Path(tmp) / f"{c_name}.c"
         src.write_bytes(source)
@@ -217,8 +249,11 @@ def compile_source(c_name: str, source: bytes, flags: tuple[str, ...] = COMPILE_
         if result.returncode != 0:
             first = (result.stderr.strip().splitlines() or ["(no message)"])[0]
             raise BuildError(f"compiling {c_name}.c failed: {first}")
+        for extra in targets[1:]:
+            copy = Path(tmp) / f"copy{extra.suffix}"
+            shutil.copyfile(out, copy)
+            os.replace(copy, extra)
         os.replace(out, library)
-    return library
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,6 @@ CasADi virtual machine (much slower).
 from __future__ import annotations
 
 import ctypes
-import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
@@ -43,7 +42,7 @@ import numpy as np
 
 from ..errors import BuildError, SolveError
 from .casadi_model import CasadiModel
-from .codegen import TEMPLATE_DIR, compile_source, compiler_or_warn, generate_c
+from .codegen import TEMPLATE_DIR, cached_library, compile_source, compiler_or_warn, generate_c
 
 BATCH_RHS, BATCH_JAC, BATCH_FWD, BATCH_OUTPUTS, BATCH_SWITCH, BATCH_SWITCH_JAC, BATCH_JAC_MODE, BATCH_RHS_MODE = range(8)
 ROLES = ("coef", "coef_dir", "step", "step_var", "step_mode", "step_mode_var", "switch", "switch_jac", "switch_dir",
@@ -90,10 +89,14 @@ def _hoisted(expr, p):
     return core, c, (ca.vertcat(*parametric) if parametric else ca.SX(0, 1))
 
 
+def kernel_prefix(model: CasadiModel) -> str:
+    return f"{model.c_name}_k"
+
+
 def build_kernel_functions(model: CasadiModel) -> KernelFunctions:
     """SX functions of the kernel for one model (scaled form, phase variable)."""
     n, n_p, n_sw = model.n_states, len(model.parameter_names), model.n_switches
-    prefix = f"{model.c_name}_k"
+    prefix = kernel_prefix(model)
     rhs, outputs = model.function("rhs"), model.function("outputs")
     rhs_mode = model.functions[f"{model.c_name}_rhs_mode"]
     switch = model.functions[f"{model.c_name}_switch"]
@@ -205,13 +208,13 @@ class Kernel:
 
     backend = "c"
 
-    def __init__(self, functions: KernelFunctions, library: Path | None):
-        self.functions = functions
-        self.model = functions.model
+    def __init__(self, model: CasadiModel, library: Path | None):
+        self.model = model
+        self.prefix = kernel_prefix(model)
         self.n = self.model.n_states
         self.n_outputs = len(self.model.outputs)
         self.library = library
-        self._lib = _Library(library, functions.prefix) if library is not None else None
+        self._lib = _Library(library, self.prefix) if library is not None else None
 
     # ------------------------------------------------------------------ errors
 
@@ -332,7 +335,8 @@ class PythonKernel(Kernel):
     backend = "vm"
 
     def __init__(self, functions: KernelFunctions):
-        super().__init__(functions, None)
+        super().__init__(functions.model, None)
+        self.functions = functions
         fns = functions.functions
         self.fns = fns
         self._steps_cache: dict[int, ca.Function] = {}
@@ -561,15 +565,17 @@ def _illinois(F, fa: float, fb: float, a: float = 0.0, b: float = 1.0):
     return None, None
 
 
-def kernel_fingerprint(source: bytes) -> str:
-    return hashlib.sha256(source).hexdigest()[:16]
+def load_kernel(model: CasadiModel, warn=None, identity: str | None = None) -> Kernel:
+    """Generate, compile (cached) and load the kernel of a model; the Python kernel if there is no compiler.
 
-
-def load_kernel(model: CasadiModel, warn=None) -> Kernel:
-    """Generate, compile (cached) and load the kernel of a model; the Python kernel if there is no compiler."""
-    functions = build_kernel_functions(model)
+    With ``identity`` (a key that determines the model's equations, see :mod:`modelgen.numeric.model_cache`)
+    a library compiled before is found without generating its source again.
+    """
     if not compiler_or_warn(warn):
-        return PythonKernel(functions)
-    source = kernel_source(functions)
-    library = compile_source(functions.prefix, source)
-    return Kernel(functions, library)
+        return PythonKernel(build_kernel_functions(model))
+    prefix = kernel_prefix(model)
+    library = cached_library(prefix, identity) if identity else None
+    if library is None:
+        functions = build_kernel_functions(model)
+        library = compile_source(prefix, kernel_source(functions), alias=identity)
+    return Kernel(model, library)

@@ -47,12 +47,17 @@ class Settings:
     max_steps: int = 5000
     newton_tol: float = 1e-10
     newton_max_iter: int = 10
-    target_iterations: int = 4
+    chord_max_iter: int = 12     # corrector iterations on the factorised Jacobian of the last point
+    target_iterations: int = 8   # corrector iterations per step the step size aims at (chord: linear rate)
     lam_scale: float = 1.0
     locate_tol: float = 1e-10
     max_correction: float = 1.0  # a corrector that moves further than this times ds from the predictor ...
     min_tangent_cos: float = 0.9  # ... or a tangent that turns by more than acos(this) rejects the step
     stop_at: tuple[str, ...] = ()  # event kinds that end the branch (e.g. meeting another branch)
+    # known branch points: a fold or branch point located at one of these lam is a branch point that ends
+    # the branch (a period-doubled branch meeting its parent at the parent's other period doubling, where the
+    # doubled problem has a pitchfork whose vertical tangent shows as a turn in lam)
+    stop_at_lam: tuple[float, ...] = ()
     close_loops: bool = True  # stop when the branch returns to its first point (an isola)
 
     def __post_init__(self) -> None:
@@ -155,11 +160,69 @@ class _Corrector:
         t /= np.linalg.norm(t)
         return t if t @ previous >= 0 else -t
 
-    def correct(self, u_pred, t):
+    def chord(self, u, t):
+        """The inverse of [dR/du(u); t], reused by the corrector from every predictor off u (None if singular).
+
+        An explicit inverse (one LAPACK call, then a matrix-vector product per iteration) rather than LU
+        factors: the chord iterations check the true residual, so its rounding does not matter, and it keeps
+        SciPy out of the import path of every command.
+        """
+        _, A = self.augmented(u)
+        M = np.vstack([A, t])
+        if not np.all(np.isfinite(M)):
+            return None
+        try:
+            return np.linalg.inv(M)
+        except np.linalg.LinAlgError:
+            return None
+
+    def correct(self, u_pred, t, chord=None):
+        """[R(u); t . (u - u_pred)] = 0 by the chord method on ``chord`` (one residual per iteration), or
+        by Newton if there is none or it does not contract; returns (u, iterations) or None."""
+        if chord is not None:
+            result = self._chord(u_pred, t, chord)
+            if result is not None:
+                return result
+        result = self._newton(u_pred, t)
+        if result is not None and chord is not None:
+            return result[0], result[1] + self.settings.chord_max_iter // 2  # a harder step than it looks
+        return result
+
+    def _converged(self, u, step: float) -> bool:
+        if step >= self.settings.newton_tol * (1 + np.max(np.abs(u))):
+            return False
+        R, _ = self.augmented(u)  # the Jacobian here serves the tangent next
+        return bool(np.max(np.abs(R)) < 1e3 * self.settings.newton_tol * (1 + np.max(np.abs(u))))
+
+    def _chord(self, u_pred, t, inverse):
+        u = u_pred.copy()
+        previous = np.inf
+        for it in range(1, self.settings.chord_max_iter + 1):
+            x, lam = self.split(u)
+            try:
+                R = self.problem.residual(x, lam)
+            except SolveError:
+                return None
+            if not np.all(np.isfinite(R)):
+                return None
+            du = -(inverse @ np.concatenate([R, [t @ (u - u_pred)]]))
+            step = float(np.max(np.abs(du)))
+            if it > 1 and step > 0.5 * previous:
+                return None  # not contracting: a full Newton step instead
+            u = u + du
+            if self._converged(u, step):
+                return u, it
+            previous = step
+        return None
+
+    def _newton(self, u_pred, t):
         """Newton on [R(u); t . (u - u_pred)] = 0; returns (u, iterations) or None."""
         u = u_pred.copy()
         for it in range(1, self.settings.newton_max_iter + 1):
-            R, A = self.augmented(u)
+            try:
+                R, A = self.augmented(u)
+            except SolveError:
+                return None
             if not np.all(np.isfinite(R)) or not np.all(np.isfinite(A)):
                 return None
             F = np.concatenate([R, [t @ (u - u_pred)]])
@@ -168,10 +231,8 @@ class _Corrector:
             except np.linalg.LinAlgError:
                 return None
             u = u + du
-            if np.max(np.abs(du)) < self.settings.newton_tol * (1 + np.max(np.abs(u))):
-                R, _ = self.augmented(u)
-                if np.max(np.abs(R)) < 1e3 * self.settings.newton_tol * (1 + np.max(np.abs(u))):
-                    return u, it
+            if self._converged(u, float(np.max(np.abs(du)))):
+                return u, it
         return None
 
 
@@ -218,8 +279,9 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
     status, message = "max-steps", f"stopped after {settings.max_steps} steps"
     for step in range(settings.max_steps):
         result = None
+        chord = c.chord(u, t)
         while ds >= settings.ds_min:
-            result = c.correct(u + ds * t, t)
+            result = c.correct(u + ds * t, t, chord)
             if result is not None:
                 u_new, iterations = result
                 t_new = c.tangent(u_new, t)
@@ -237,7 +299,8 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
             message = f"step size fell below {settings.ds_min:g} at lam = {lam_last:.8g} (Newton failed)"
             break
         new_point = _point(c, u_new, t_new, iterations, monitor)
-        new_events = _events(c, points[-1], new_point, u, t, u_new, ds, len(points) - 1, monitor)
+        new_events = _events(c, points[-1], new_point, u, t, u_new, ds, len(points) - 1, monitor, chord)
+        new_events = [_known_branch_point(e, settings) for e in new_events]
         events += new_events
         points.append(new_point)
         u, t = u_new, t_new
@@ -256,6 +319,13 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
         factor = np.clip(settings.target_iterations / max(iterations, 1), 0.5, 2.0)
         ds = float(np.clip(ds * factor, settings.ds_min, settings.ds_max))
     return Branch(tuple(points), tuple(events), status, message)
+
+
+def _known_branch_point(event: Event, settings: Settings) -> Event:
+    if event.kind in ("fold", "branch-point") and any(
+            abs(event.point.lam - lam) <= 1e-6 * (1 + abs(lam)) for lam in settings.stop_at_lam):
+        return replace(event, kind="branch-point") if "branch-point" in settings.stop_at else event
+    return event
 
 
 def _point(c: _Corrector, u, t, iterations, monitor) -> Point:
@@ -293,7 +363,7 @@ def _test_value(point: Point, kind: str) -> float:
     return float(np.max(np.abs(candidates)) - 1)
 
 
-def _events(c, before: Point, after: Point, u, t, u_new, ds, index, monitor) -> list[Event]:
+def _events(c, before: Point, after: Point, u, t, u_new, ds, index, monitor, chord=None) -> list[Event]:
     found = []
     kinds = []
     if np.sign(before.tangent[-1]) != np.sign(after.tangent[-1]):
@@ -305,12 +375,12 @@ def _events(c, before: Point, after: Point, u, t, u_new, ds, index, monitor) -> 
                     continue  # a real multiplier through +1 at a fold is the fold itself
                 kinds.append(kind)
     for kind in kinds:
-        located = _locate(c, u, t, ds, kind, before, after, monitor)
+        located = _locate(c, u, t, ds, kind, before, after, monitor, chord)
         found.append(Event(kind, located, index))
     return found
 
 
-def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor) -> Point:
+def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor, chord=None) -> Point:
     """Illinois iteration on the arclength s in (0, ds) for the event's test function."""
     f_a, f_b = _test_value(before, kind), _test_value(after, kind)
     a, b = 0.0, ds
@@ -320,7 +390,7 @@ def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor)
         s = b - f_b * (b - a) / (f_b - f_a) if f_b != f_a else 0.5 * (a + b)
         if not a < s < b:
             s = 0.5 * (a + b)
-        result = c.correct(u + s * t, t)
+        result = c.correct(u + s * t, t, chord)
         if result is None:
             break
         u_s, iterations = result

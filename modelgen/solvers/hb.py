@@ -211,14 +211,23 @@ class HarmonicBalance:
                              "could not be located")
         return _sorted_roots(0.5 * (a + b), which)
 
+    def _affine_switches_at(self, p) -> tuple[np.ndarray, np.ndarray]:
+        """s(x) = s0 + G x of affine switching functions, for the parameters p (cached; Omega does not enter)."""
+        key = np.asarray(p, dtype=float)[1:].tobytes()
+        cached = self._cache.get("affine_at")
+        if cached is None or cached[0] != key:
+            zero = np.zeros((1, 2 * self.n_dof))
+            s0 = self.kernel.batch(BATCH_SWITCH, np.zeros(1), zero, p)[0]
+            G = self.kernel.batch(BATCH_SWITCH_JAC, np.zeros(1), zero, p)[0]
+            cached = (key, s0, G)
+            self._cache["affine_at"] = cached
+        return cached[1], cached[2]
+
     def _affine_crossings(self, C, w, p):
         """Switching functions affine in the state: each is a trigonometric polynomial of the phase;
         its roots are bracketed on a grid and refined by safeguarded Newton steps on the polynomial."""
-        zero = np.zeros((1, 2 * self.n_dof))
-        p = np.asarray(p, dtype=float)
-        s0 = self.kernel.batch(BATCH_SWITCH, np.zeros(1), zero, p)[0]
-        G = self.kernel.batch(BATCH_SWITCH_JAC, np.zeros(1), zero, p)[0]
-        n, D = self.n_dof, self._cache["D"]
+        s0, G = self._affine_switches_at(p)
+        n, D, H = self.n_dof, self._cache["D"], self.harmonics
         coeff = C @ G[:, :n].T + w * (D @ C) @ G[:, n:].T      # (2H+1, n_sw)
         coeff[0] += s0
         grid = self._cache["grid"]
@@ -229,20 +238,21 @@ class HarmonicBalance:
         step = 2 * np.pi / len(grid)
         a, b = grid[a_idx], grid[a_idx] + step
         fa = S[a_idx, which]
-        c, dc = coeff[:, which].T, (D @ coeff)[:, which].T         # (R, 2H+1)
+        cd = np.stack([coeff[:, which].T, (D @ coeff)[:, which].T], axis=2)  # (R, 2H+1, 2): s and ds/dtheta
         th = a + step * fa / (fa - S[(a_idx + 1) % len(grid), which])
+        positive = fa > 0
         for _ in range(50):
-            E = basis(self.harmonics, th)
-            f, df = np.sum(E * c, axis=1), np.sum(E * dc, axis=1)
-            left = (f > 0) == (fa > 0)
-            a, b = np.where(left, th, a), np.where(left, b, th)
+            f, df = np.einsum("rk,rkj->jr", basis(H, th), cd)
+            left = (f > 0) == positive
+            a = np.where(left, th, a)
+            b = np.where(left, b, th)
             with np.errstate(divide="ignore", invalid="ignore"):
                 new = th - f / df
             outside = ~((new >= a) & (new <= b))  # Newton left the bracket: bisect instead
             new[outside] = 0.5 * (a[outside] + b[outside])
-            converged = np.all((np.abs(new - th) < 1e-10) | (b - a < 1e-14))
+            converged = np.max(np.abs(new - th)) < 1e-7
             th = new
-            if converged:  # quadratic convergence: the step after a 1e-10 correction is at rounding level
+            if converged:  # quadratic convergence: after a correction below 1e-7 the root is good to ~1e-13
                 return _sorted_roots(th, which)
         raise SolveError("harmonic balance: the contact changes of the orbit could not be located")
 

@@ -66,6 +66,14 @@ class Shooting:
     def start_times(self, omega: float) -> np.ndarray:
         return self.start_phases() / omega
 
+    def advance(self, x0, s0: float, p) -> np.ndarray:
+        """End state of the segment from phase s0."""
+        try:
+            return self.kernel.advance(x0, p, s0, 2 * np.pi / self.steps_per_period, self.steps_per_segment,
+                                       self.events)[0]
+        except SolveError as exc:
+            raise IntegrationError(f"shooting: {exc}", float(p[0]), 0) from None
+
     def segment(self, x0, s0: float, p, dp=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """End state of the segment from phase s0, its Jacobian and its derivative along dp (default: Omega)."""
         if dp is None:
@@ -133,7 +141,17 @@ class ShootingProblem:
         return result
 
     def residual(self, x, lam):
-        return self._evaluate(x, lam)[0]
+        """R alone: the segments without their variational equations (a chord iteration needs no more)."""
+        key = (np.asarray(x, dtype=float).tobytes(), float(lam))
+        if self._last[0] == key:
+            return self._last[1][0]
+        p = self._args(lam)
+        s, n, m = self.shooting, self.shooting.n_states, self.shooting.segments
+        X = np.asarray(x, dtype=float).reshape(m, n)
+        R = np.zeros(m * n)
+        for k, s0 in enumerate(s.start_phases()):
+            R[k * n:(k + 1) * n] = s.advance(X[k], s0, p) - X[(k + 1) % m]
+        return R
 
     def jacobian(self, x, lam):
         R, J, Jl, _ = self._evaluate(x, lam)

@@ -8,6 +8,7 @@ of the file's ``[parameters]`` table, so several elements can share one value.
 
 from __future__ import annotations
 
+import hashlib
 import re
 from pathlib import Path
 
@@ -203,4 +204,6 @@ def load_topology_definition(path: str | Path) -> ModelDefinition:
         symbols, numbers = numeric_symbols(values)
         return topology_to_lagrangian(top, symbols, numbers, (f"topology file {path}",))
 
-    return ModelDefinition(name, str(data.get("description", f"topology file {path.name}")), table, build)
+    source = "toml:" + hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return ModelDefinition(name, str(data.get("description", f"topology file {path.name}")), table, build,
+                           source=source)

@@ -1,0 +1,122 @@
+"""Derived numeric models on disk, so that a warm start needs no SymPy.
+
+Deriving a gear train (Lagrange, reduction, conversion to CasADi) takes
+seconds and is deterministic: the same definition, the same structural choices
+(``case``, stiffness model, ...) and the same set of independent parameter
+symbols give the same CasADi functions, whatever the parameter values, which
+are inputs of those functions. So the functions are stored once, serialised by
+CasADi, under a key made of all of that plus the versions of modelgen's
+derivation code, CasADi and SymPy; parameter values are filled in at load time.
+Files are written atomically; a file that cannot be read is ignored (and
+rewritten), never trusted.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+from pathlib import Path
+from types import MappingProxyType
+from typing import TYPE_CHECKING
+
+import casadi as ca
+
+from .casadi_model import CasadiModel, OutputInfo
+from .codegen import _atomic_write, cache_dir
+
+if TYPE_CHECKING:
+    from ..catalog import ModelDefinition
+    from ..params import ParameterValues
+
+FORMAT = 1
+PACKAGE = Path(__file__).resolve().parent.parent
+CODE = ("catalog.py", "params.py", "symbolic", "numeric")
+
+
+@functools.lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """Hash of the modelgen sources that decide what a derivation produces."""
+    digest = hashlib.sha256()
+    for entry in CODE:
+        path = PACKAGE / entry
+        files = sorted(path.rglob("*")) if path.is_dir() else [path]
+        for file in files:
+            if file.is_file() and file.suffix in (".py", ".c", ".h") and "__pycache__" not in file.parts:
+                digest.update(str(file.relative_to(PACKAGE)).encode())
+                digest.update(file.read_bytes())
+    return digest.hexdigest()
+
+
+def derivation_key(definition: "ModelDefinition", values: "ParameterValues") -> str | None:
+    """Key of a model's derived equations, or None if its definition cannot be identified (a .py model)."""
+    identity = definition.cache_identity
+    if identity is None:
+        return None
+    structural = {p.name: values[p.name] for p in values.table if p.structural}
+    symbols: list[str] = []
+    for p in values.table:
+        if p.kind == "real":
+            name = values.symbol_name(p.name)
+            if name not in symbols:
+                symbols.append(name)
+    payload = json.dumps([FORMAT, code_fingerprint(), ca.__version__, _sympy_version(), identity, structural,
+                          symbols], sort_keys=True, default=str)
+    return hashlib.sha256(payload.encode()).hexdigest()[:24]
+
+
+@functools.lru_cache(maxsize=1)
+def _sympy_version() -> str:
+    from importlib.metadata import version
+
+    return version("sympy")
+
+
+def _path(key: str, stage: str) -> Path:
+    return cache_dir() / "models" / f"{key}-{stage}.json"
+
+
+def store(key: str, stage: str, data: dict) -> None:
+    """Write one stage (best effort: a cache that cannot be written is skipped)."""
+    path = _path(key, stage)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        _atomic_write(path, json.dumps(data).encode())
+    except OSError:
+        pass
+
+
+def load(key: str, stage: str) -> dict | None:
+    try:
+        data = json.loads(_path(key, stage).read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) and data.get("format") == FORMAT else None
+
+
+def casadi_to_data(model: CasadiModel) -> dict:
+    return {
+        "format": FORMAT, "name": model.name, "c_name": model.c_name, "state_names": list(model.state_names),
+        "state_units": list(model.state_units), "parameter_names": list(model.parameter_names),
+        "outputs": [[o.name, o.kind, o.unit, o.description] for o in model.outputs],
+        "has_scaling": model.has_scaling, "switch_names": list(model.switch_names),
+        "discontinuous": model.discontinuous,
+        "functions": {name: f.serialize() for name, f in model.functions.items()},
+    }
+
+
+def casadi_from_data(data: dict, values: "ParameterValues") -> CasadiModel | None:
+    """The stored model with the parameter defaults of ``values``; None if the data is unusable."""
+    try:
+        functions = {name: ca.Function.deserialize(text) for name, text in data["functions"].items()}
+        names = tuple(data["parameter_names"])
+        return CasadiModel(
+            name=data["name"], c_name=data["c_name"], state_names=tuple(data["state_names"]),
+            state_units=tuple(data["state_units"]), parameter_names=names,
+            parameter_defaults=(1.0,) + tuple(float(values[n]) for n in names[1:]),
+            outputs=tuple(OutputInfo(*o) for o in data["outputs"]),
+            functions=MappingProxyType(functions), has_scaling=bool(data["has_scaling"]),
+            switch_names=tuple(data["switch_names"]), discontinuous=bool(data["discontinuous"]),
+        )
+    except (KeyError, TypeError, ValueError, RuntimeError):
+        return None
