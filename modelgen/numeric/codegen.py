@@ -217,7 +217,7 @@ def compile_source(c_name: str, source: bytes, flags: tuple[str, ...] = COMPILE_
                    compiler: str | None = None, alias: str | None = None) -> Path:
     """Compile one C translation unit into a cached shared library and return its path.
 
-    With ``alias`` the library is also filed under that key (see :func:`cached_library`).
+    With ``alias`` the library is filed under that key instead (see :func:`cached_library`).
     """
     compiler = compiler or find_compiler()
     if compiler is None:
@@ -227,19 +227,15 @@ def compile_source(c_name: str, source: bytes, flags: tuple[str, ...] = COMPILE_
     directory.mkdir(parents=True, exist_ok=True)
     library = directory / f"lib{c_name}-{key}{LIBRARY_SUFFIX}"
     if alias is not None:
-        aliased = _alias_path(c_name, alias, compiler, flags)
-        if not aliased.exists():
-            _compile(c_name, source, compiler, flags, directory, aliased, library)
-        return aliased
+        library = _alias_path(c_name, alias, compiler, flags)
     if library.exists():
         return library
     _compile(c_name, source, compiler, flags, directory, library)
     return library
 
 
-def _compile(c_name: str, source: bytes, compiler: str, flags: tuple[str, ...], directory: Path, *targets: Path):
-    """Compile into a temporary file, then move it into place under each target name (atomic)."""
-    library = targets[0]
+def _compile(c_name: str, source: bytes, compiler: str, flags: tuple[str, ...], directory: Path, library: Path):
+    """Compile into a temporary file, then move it into place (atomic)."""
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
         src = Path(tmp) / f"{c_name}.c"
         src.write_bytes(source)
@@ -249,10 +245,6 @@ def _compile(c_name: str, source: bytes, compiler: str, flags: tuple[str, ...], 
         if result.returncode != 0:
             first = (result.stderr.strip().splitlines() or ["(no message)"])[0]
             raise BuildError(f"compiling {c_name}.c failed: {first}")
-        for extra in targets[1:]:
-            copy = Path(tmp) / f"copy{extra.suffix}"
-            shutil.copyfile(out, copy)
-            os.replace(copy, extra)
         os.replace(out, library)
 
 

@@ -3,9 +3,9 @@
 One compiled library per model instance serves time integration, sweeps,
 shooting and harmonic balance. Its model functions are CasADi-generated; the
 loops around them (``templates/kernel.c``) are C that modelgen writes once for
-every model, so nothing is unrolled over the steps of a period and the
-library stays small (tens of kilobytes) whatever the number of steps,
-harmonics or segments, which are run-time arguments.
+every model, so nothing is unrolled over the steps of a period: the library
+of the seed model is about 340 kB and compiles in about 3 s, whatever the
+number of steps, harmonics or segments, which are run-time arguments.
 
 Integration runs in the phase ``s = Omega t`` of the scaled model, with
 ``dx/ds = g(s, x, p) = f(s / Omega, x, p) / Omega``: one excitation period is
