@@ -25,6 +25,8 @@ def _add_integration_options(parser: argparse.ArgumentParser, settle: int = 200,
     parser.add_argument("--settle-periods", type=int, default=settle, help=f"periods to settle (default {settle})")
     parser.add_argument("--record-periods", type=int, default=record, help=f"periods recorded (default {record})")
     parser.add_argument("--steps-per-period", type=int, default=200, help="RK4 steps per period (default 200)")
+    parser.add_argument("--events", action="store_true",
+                        help="restart the RK4 steps at every contact change (default: fixed steps across them)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -114,6 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pmin", type=float)
     p.add_argument("--pmax", type=float)
     p.add_argument("--fm", type=float, metavar="HZ", help="fixed mesh frequency for --param")
+    p.add_argument("--stability", choices=("monodromy", "hill"), default="monodromy",
+                   help="Floquet multipliers from the monodromy along the orbit (default) or Hill's method")
     p.add_argument("--overlay-sweep", type=float, metavar="DF_HZ",
                    help="also run up/down sweeps at this frequency step and draw them in the plot")
 
@@ -124,6 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--segments", type=int, default=1, help="multiple-shooting segments (1: single shooting)")
     p.add_argument("--nu", type=int, default=1, help="period multiple of the traced orbit")
     p.add_argument("--no-switch", action="store_true", help="do not follow period-doubled branches")
+    p.add_argument("--fixed-steps", action="store_true",
+                   help="cross the contact changes with fixed steps (default: steps restarted at each one)")
 
     p = sub.add_parser("loadshare", help="dynamic factors and load share of every mesh, cases I and II")
     _add_model_options(p)
@@ -276,7 +282,7 @@ def cmd_report(args) -> int:
 def _settings(args):
     from .solvers.integrate import IntegrationSettings
 
-    return IntegrationSettings(args.settle_periods, args.record_periods, args.steps_per_period)
+    return IntegrationSettings(args.settle_periods, args.record_periods, args.steps_per_period, args.events)
 
 
 def _check_output(path: str | None, suffixes: tuple[str, ...], option: str) -> None:
@@ -350,7 +356,7 @@ def cmd_sweep(args) -> int:
     coordinates = args.coordinates.split(",") if args.coordinates else None
     progress = ProgressBar("sweep up" if args.direction != "down" else "sweep down", enabled=None if not args.json else False)
     if not args.json:
-        model.period_maps(settings.steps_per_period)  # compile before the progress bar starts
+        model.kernel()  # compile before the progress bar starts
     result = sweep_frequencies(model, grid, args.direction, settings, progress=progress, parallel=not args.serial)
     if coordinates:
         unknown = [c for c in coordinates if c not in result.coordinate_names]
@@ -439,14 +445,25 @@ def _response_lines(response, label: str, parameter: str | None = None) -> list[
     lines = [f"model {response.model}: {label}; {len(response.points)} points; {response.status}: {response.message}"]
     for e in response.events:
         where = f"{e.f_hz:.4f} Hz" if not parameter else f"{parameter} = {e.parameter:.8g}"
+        note = "" if e.located else (f" NOT LOCATED: the corrector failed inside its step, "
+                                     f"between {e.bracket[0]:.6g} and {e.bracket[1]:.6g}")
         lines.append(f"{e.kind:>16} at {where} (Omega/omega_h = {e.omega:.8g}), {first} amplitude/L = "
-                     f"{e.coordinates[first]['amplitude']:.6g}")
+                     f"{e.coordinates[first]['amplitude']:.6g}{note}")
     if not response.events:
         lines.append("no folds or bifurcations on this branch")
     if parameter is None and response.folds:
         bands = response.multivalued_bands()
         lines.append("multi-valued bands: " + (", ".join(f"{lo:.2f}-{hi:.2f} Hz" for lo, hi in bands) or "none"))
     return lines
+
+
+def _announce_build(model, quiet: bool) -> None:
+    """Say so when the model is about to be derived and compiled (seconds, once; cached afterwards)."""
+    from .numeric import model_cache
+
+    key = model.derivation_key
+    if not quiet and (key is None or model_cache.load(key, "casadi") is None):
+        print("[modelgen] deriving and compiling the model (cached after the first run)", file=sys.stderr)
 
 
 def _progress_printer(args):
@@ -469,16 +486,18 @@ def cmd_shoot(args) -> int:
     check_shooting(args.steps_per_period, args.segments, args.nu)
     model = _model(args)
     quiet, progress = _progress_printer(args)
+    _announce_build(model, quiet)
     lo, hi = _omega_range(args, model)
     responses = shooting_response(model, lo, hi, args.steps_per_period, args.segments, args.nu, args.ds,
                                   args.ds_max, args.max_steps, "down" if args.down else "up",
-                                  switch=not args.no_switch, progress=progress)
+                                  switch=not args.no_switch, progress=progress, events=not args.fixed_steps)
     if not quiet:
         sys.stderr.write("\n")
     main_response = responses[0]
     data = response_data(main_response)
-    data["method"] = (f"shooting ({args.segments} segment(s), {args.steps_per_period} RK4 steps per period) + "
-                      "pseudo-arclength continuation, monodromy multipliers")
+    data["method"] = (f"shooting ({args.segments} segment(s), {args.steps_per_period} RK4 steps per period, "
+                      + ("fixed steps" if args.fixed_steps else "steps restarted at every contact change")
+                      + ") + pseudo-arclength continuation, monodromy multipliers")
     data["steps_per_period"], data["segments"] = args.steps_per_period, args.segments
     data["switched_branches"] = [response_data(r) for r in responses[1:]]
     if args.plot:
@@ -510,21 +529,24 @@ def cmd_hb(args) -> int:
     check_discretisation(args.harmonics, samples, args.nu)
     model = _model(args)
     quiet, progress = _progress_printer(args)
-    if not quiet:
-        print("[modelgen] compiling the harmonic-balance residual (cached after the first run)", file=sys.stderr)
+    _announce_build(model, quiet)
     if args.param:
         if args.pmin is None or args.pmax is None or args.fm is None:
             raise ModelgenError("--param needs --pmin, --pmax and --fm")
         response = parameter_response(model, args.param, args.pmin, args.pmax, model.omega_from_hz(args.fm),
                                       args.harmonics, samples, args.nu, args.ds or 0.03, args.ds_max or 0.03,
-                                      args.max_steps, progress=progress)
+                                      args.max_steps, progress=progress, stability_method=args.stability)
     else:
         lo, hi = _omega_range(args, model)
         response = frequency_response(model, lo, hi, args.harmonics, samples, args.nu, args.ds, args.ds_max,
-                                      args.max_steps, "down" if args.down else "up", progress=progress)
+                                      args.max_steps, "down" if args.down else "up", progress=progress,
+                                      stability_method=args.stability)
     if not quiet:
         sys.stderr.write("\n")
     data = response_data(response)
+    data["method"] = ("harmonic balance (Fourier integrals split at every contact change, exact quadrature of each "
+                      "smooth piece) + pseudo-arclength continuation, Floquet multipliers from "
+                      + ("the monodromy along the orbit" if args.stability == "monodromy" else "Hill's method"))
     coordinates = args.coordinates.split(",") if args.coordinates else None
     if args.plot:
         from .plots import plot_response

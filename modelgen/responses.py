@@ -41,6 +41,8 @@ class ResponseEvent:
     parameter: float | None
     coordinates: dict[str, dict[str, float]]
     max_multiplier: float | None
+    located: bool = True                          # False: the location failed, the event lies in ``bracket``
+    bracket: tuple[float, float] | None = None    # the continuation parameter at the ends of its step (Hz or value)
 
 
 @dataclass(frozen=True)
@@ -106,11 +108,15 @@ def package_branch(model: Model, branch: Branch, p: np.ndarray, index: int | Non
         omega, q = args(pt.lam)
         points.append(ResponsePoint(omega, model.hz_from_omega(omega), parameter(pt.lam), measures(pt.x, omega, q),
                                     pt.stable, pt.max_multiplier, pt.x))
+    def in_units(lam: float) -> float:
+        return model.hz_from_omega(lam) if index is None else float(lam)
+
     events = []
     for ev in branch.events:
         omega, q = args(ev.point.lam)
+        bracket = tuple(sorted(in_units(v) for v in ev.bracket)) if ev.bracket is not None else None
         events.append(ResponseEvent(ev.kind, omega, model.hz_from_omega(omega), parameter(ev.point.lam),
-                                    measures(ev.point.x, omega, q), ev.point.max_multiplier))
+                                    measures(ev.point.x, omega, q), ev.point.max_multiplier, ev.located, bracket))
     return FrequencyResponse(
         model=model.name, harmonics=harmonics, samples=samples, nu=nu,
         parameter=None if index is None else model.casadi.parameter_names[index],

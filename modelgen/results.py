@@ -103,7 +103,9 @@ def write_sweep(result, path: str | Path) -> Path:
 def _event_data(event, first: str | None) -> dict:
     data = {"type": event.kind, "f_hz": event.f_hz, "omega": event.omega,
             "amplitudes": {k: v["amplitude"] for k, v in event.coordinates.items()},
-            "max_multiplier": event.max_multiplier}
+            "max_multiplier": event.max_multiplier, "located": event.located}
+    if not event.located:
+        data["bracket"] = list(event.bracket) if event.bracket is not None else None
     if event.parameter is not None:
         data["parameter_value"] = event.parameter
     if first is not None:
@@ -127,7 +129,8 @@ def response_data(response) -> dict:
         branch.append(entry)
     return {
         "model": response.model,
-        "method": "harmonic balance (AFT) + pseudo-arclength continuation, Hill stability",
+        "method": "harmonic balance + pseudo-arclength continuation" if response.harmonics else
+                  "shooting + pseudo-arclength continuation",
         "harmonics": response.harmonics, "samples": response.samples, "nu": response.nu,
         "parameter": response.parameter or "Omega",
         "omega_h": response.omega_h, "length_scale_m": response.length_scale,

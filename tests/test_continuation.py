@@ -99,3 +99,52 @@ def test_failure_is_loud_and_the_partial_branch_is_kept():
 def test_empty_range_is_rejected():
     with pytest.raises(SolveError):
         Settings(1.0, 1.0)
+
+
+class Transcritical:
+    """x (lam - x) = 0: the branches x = 0 and x = lam cross at the origin, a simple branch point."""
+
+    def residual(self, x, lam):
+        return np.array([x[0] * (lam - x[0])])
+
+    def jacobian(self, x, lam):
+        return self.residual(x, lam), np.array([[lam - 2 * x[0]]]), np.array([x[0]])
+
+
+def test_branch_point_from_the_bordered_determinant():
+    branch = continue_branch(Transcritical(), np.array([0.0]), -1.0, Settings(-1, 1, ds=0.07, ds_max=0.07))
+    points = [e for e in branch.events if e.kind == "branch-point"]
+    assert len(points) == 1 and abs(points[0].point.lam) < 1e-9 and points[0].located
+    assert not [e for e in branch.events if e.kind == "fold"]
+
+
+def test_folds_are_not_branch_points():
+    branch = continue_branch(Circle(), np.array([-1.0]), 0.0, Settings(-2, 2, ds=0.05, ds_max=0.1, max_steps=200))
+    assert [e.kind for e in branch.events][:2] == ["fold", "fold"]
+    assert not [e for e in branch.events if e.kind == "branch-point"]
+
+
+class HoleNearFold(Circle):
+    """The circle, with a residual that fails (NaN) just around the turning point at lam = 1 (|x| < 0.01):
+    the steps of size 0.1 pass over the hole, the trial points that locate the fold fall into it."""
+
+    def residual(self, x, lam):
+        if abs(x[0]) < 0.01 and lam > 0:
+            return np.array([np.nan])
+        return super().residual(x, lam)
+
+    def jacobian(self, x, lam):
+        R = self.residual(x, lam)
+        return R, np.array([[2 * x[0]]]), np.array([2 * lam])
+
+
+def test_an_event_that_cannot_be_located_is_marked_with_its_bracket():
+    """The corrector fails inside the step that holds the fold: the event is kept, marked as not located,
+    with the lam values of the two points around it, instead of being reported at the last trial point."""
+    branch = continue_branch(HoleNearFold(), np.array([-1.0]), 0.0, Settings(-2, 2, ds=0.1, ds_max=0.1, max_steps=60))
+    fold = next(e for e in branch.events if e.kind == "fold")
+    assert not fold.located
+    lo, hi = sorted(fold.bracket)
+    assert lo < 1 - 1e-3 and hi <= 1.0 and abs(fold.point.lam - 1) > 1e-6  # not at the fold, and said so
+    located = [e for e in branch.events if e.kind == "fold" and e.located]
+    assert located and abs(abs(located[0].point.lam) - 1) < 1e-9  # the other turning point is located

@@ -9,6 +9,7 @@ from scipy.optimize import fsolve
 from modelgen import load_model
 from modelgen.errors import SolveError
 from modelgen.analyses.hb import frequency_response, harmonic_balance
+from modelgen.analyses.shooting import shooting_response
 from modelgen.solvers.hb import HBProblem
 from modelgen.solvers.hb import build_harmonic_balance, check_discretisation, fourier_matrices, from_time_series
 from modelgen.solvers.integrate import advance
@@ -166,3 +167,61 @@ def test_seed_hb_band_matches_the_sweeps_over_the_whole_range():
     (sweep_band,) = sweep.bands("u1")
     assert hb_band[0] - 1e-9 <= sweep_band[0] <= hb_band[0] + 5 + 1e-9
     assert hb_band[1] - 5 - 1e-9 <= sweep_band[1] <= hb_band[1] + 1e-9
+
+
+@pytest.fixture(scope="module")
+def seed_band(seed_case_1):
+    """Folds of the seed model (case I, defaults) by event-located shooting at 800 steps: the reference."""
+    model = seed_case_1
+    lo, hi = model.omega_from_hz(1370), model.omega_from_hz(1450)
+    shot = shooting_response(model, lo, hi, steps=800, switch=False, ds_max=0.004)[0]
+    return model, lo, hi, sorted(e.f_hz for e in shot.folds)
+
+
+@pytest.mark.parametrize("H", [5, 8, 12, 20])
+def test_seed_jump_points_are_single_folds_at_every_h(seed_band, H):
+    """Exact integrals between the contact changes: no fold clusters at grazing, at any H from 5 up."""
+    model, lo, hi, reference = seed_band
+    response = frequency_response(model, lo, hi, harmonics=H)
+    folds = sorted(e.f_hz for e in response.folds)
+    assert len(folds) == 2, folds
+    assert not [e for e in response.events if e.kind != "fold"]
+    assert np.allclose(folds, reference, rtol=1e-4)  # the 0.01 % the band edges must meet
+
+
+def test_seed_fold_error_falls_with_the_harmonics(seed_band):
+    """Convergence in H towards the shooting folds (an independent discretisation)."""
+    model, lo, hi, reference = seed_band
+    errors = []
+    for H in (5, 10, 20):
+        folds = sorted(e.f_hz for e in frequency_response(model, lo, hi, harmonics=H).folds)
+        errors.append(max(abs(a - b) / b for a, b in zip(folds, reference)))
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 2e-7, errors
+
+
+def test_quadrature_nodes_do_not_change_the_answer(seed_band):
+    """Beyond the integrand's bandwidth N only sets the rounding: the folds at N = 42 and N = 160 agree."""
+    model, lo, hi, _ = seed_band
+    a = sorted(e.f_hz for e in frequency_response(model, lo, hi, harmonics=10, samples=42).folds)
+    b = sorted(e.f_hz for e in frequency_response(model, lo, hi, harmonics=10, samples=160).folds)
+    assert np.allclose(a, b, rtol=1e-9)
+
+
+def test_seed_folds_and_period_doublings_agree_with_shooting_over_the_whole_range(seed_case_1):
+    """Case I, defaults, 300-3300 Hz: HB (default H) and shooting find the same two folds and the two period
+    doublings near 3193 and 3277 Hz (the parametric band near twice the in-phase mode), to 2e-6."""
+    model = seed_case_1
+    lo, hi = model.omega_from_hz(300), model.omega_from_hz(3300)
+    hb = frequency_response(model, lo, hi)
+    shot = shooting_response(model, lo, hi, switch=False)[0]
+    for kind, count in (("fold", 2), ("period-doubling", 2)):
+        a = sorted(e.f_hz for e in hb.events if e.kind == kind)
+        b = sorted(e.f_hz for e in shot.events if e.kind == kind)
+        assert len(a) == len(b) == count, (kind, a, b)
+        assert np.allclose(a, b, rtol=2e-6), (kind, a, b)
+    assert [round(f) for f in sorted(e.f_hz for e in hb.bifurcations)] == [3193, 3277]
+    # stability agrees point by point where the branches overlap (between the folds: the unstable middle branch)
+    unstable = [pt.f_hz for pt in hb.points if pt.stable is False and pt.f_hz < 3000]
+    folds = sorted(e.f_hz for e in hb.folds)
+    assert unstable and all(folds[0] - 1e-6 <= f <= folds[1] + 1e-6 for f in unstable)

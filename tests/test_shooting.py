@@ -112,3 +112,41 @@ def test_switched_branch_starts_at_its_period_doubling():
     assert abs(first.omega - pd.omega) < 1e-3
     assert first.coordinates["x"]["amplitude"] == pytest.approx(pd.coordinates["x"]["amplitude"], rel=0.01)
     assert not any(abs(e.omega - pd.omega) < 1e-3 for e in child.folds)  # the pitchfork tip is not a fold
+
+
+@pytest.fixture(scope="module")
+def seed_folds_window(seed_case_1):
+    """Case I between 1370 and 1450 Hz: the branch passes both folds of the multi-valued band."""
+    return seed_case_1, seed_case_1.omega_from_hz(1370), seed_case_1.omega_from_hz(1450)
+
+
+def test_seed_fold_converges_at_fourth_order_with_event_location_and_second_without(seed_folds_window):
+    """The lower fold (1383.8 Hz), where the teeth start to separate, against steps per period. Reference: the
+    same shooting at 3200 steps (its error is below 1e-11 by the fitted N^-4 law)."""
+    model, lo, hi = seed_folds_window
+
+    def lower_fold(N, events):
+        response = shooting_response(model, lo, hi, steps=N, switch=False, events=events, ds_max=0.004)[0]
+        folds = sorted(e.omega for e in response.folds)
+        assert len(folds) == 2, (N, events, folds)  # one fold per jump, never a cluster
+        return folds[0]
+
+    reference = lower_fold(3200, True)
+    steps = np.array([100, 140, 200, 280, 400, 560, 800])
+    slopes = {}
+    for events in (True, False):
+        errors = np.array([abs(lower_fold(N, events) - reference) for N in steps])
+        slopes[events] = -np.polyfit(np.log(steps), np.log(errors), 1)[0]
+    assert 3.6 < slopes[True] < 4.4, slopes
+    assert 1.3 < slopes[False] < 2.7, slopes
+
+
+def test_each_jump_is_one_fold_at_kappa_022():
+    """The issue's example: with kappa = 0.22 fixed-step shooting reported three folds at 1311.77-1311.85 Hz."""
+    model = load_model("double-mesh-helical", {"kappa": 0.22})
+    response = shooting_response(model, model.omega_from_hz(800), model.omega_from_hz(1700), switch=False)[0]
+    folds = sorted(e.f_hz for e in response.folds)
+    assert len(folds) == 2, folds
+    assert folds[0] == pytest.approx(1311.82, abs=0.02) and folds[1] == pytest.approx(1411.84, abs=0.02)
+    hb = frequency_response(model, model.omega_from_hz(1300), model.omega_from_hz(1420), harmonics=20)
+    assert np.allclose(sorted(e.f_hz for e in hb.folds), folds, rtol=2e-6)  # a second method agrees

@@ -43,7 +43,7 @@ def simulate(model: Model, f_hz: float | None = None, omega: float | None = None
              settings: IntegrationSettings = IntegrationSettings(), state=None) -> SimulationResult:
     """Steady response at one excitation frequency, started from the static equilibrium."""
     omega = _omega(model, f_hz, omega)
-    maps = model.period_maps(settings.steps_per_period)
+    maps = model.period_maps(settings.steps_per_period, events=settings.events)
     x0 = model.initial_state(state)
     static = static_or_none(model)
     p = model.casadi.parameter_vector(omega)

@@ -92,7 +92,7 @@ def sweep_frequencies(model: Model, f_hz: Sequence[float], direction: str = "bot
     f_hz = np.asarray(f_hz, dtype=float)
     omega_h, length = model.scales()
     omegas = [model.omega_from_hz(f) for f in f_hz]
-    maps = model.period_maps(settings.steps_per_period)
+    maps = model.period_maps(settings.steps_per_period, events=settings.events)
     x0 = model.initial_state(state)
     p = model.casadi.parameter_vector(omegas[0])
     scaled_progress = None

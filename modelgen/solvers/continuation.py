@@ -14,7 +14,13 @@ of two steps):
 * fold (turning point in lam): the lam-component of the tangent changes sign;
 * period doubling: a real multiplier crosses -1;
 * Neimark-Sacker: a complex pair crosses the unit circle;
-* branch point: a real multiplier crosses +1 without a fold.
+* branch point: the determinant of the bordered Jacobian [dR/dx dR/dlam; t] changes
+  sign (it does not at a fold), so it is a property of the discretised problem
+  itself, not of a stability estimate that may be computed otherwise.
+
+An event whose location fails (the corrector does not converge inside the
+bracket) is kept with ``located = False`` and its bracket, never reported as if
+located.
 """
 
 from __future__ import annotations
@@ -74,6 +80,7 @@ class Point:
     tangent: np.ndarray = field(repr=False)
     iterations: int = 0
     multipliers: np.ndarray | None = field(default=None, repr=False)
+    bordered: tuple[float, float] = (1.0, 0.0)  # sign and log|det| of [dR/dx dR/dlam; t] (branch points)
 
     @property
     def stable(self) -> bool | None:
@@ -91,6 +98,8 @@ class Event:
     kind: str  # "fold", "period-doubling", "neimark-sacker", "branch-point"
     point: Point
     after_index: int  # the event lies between points[after_index] and points[after_index + 1]
+    located: bool = True  # False: the location failed; ``point`` is the last trial, the event lies in ``bracket``
+    bracket: tuple[float, float] | None = None  # lam at the two ends of the step that holds the event
 
 
 @dataclass(frozen=True)
@@ -151,12 +160,23 @@ class _Corrector:
         R, Jx, Jl = self.problem.jacobian(x, lam)
         return R, np.hstack([Jx, (Jl * self.settings.lam_scale)[:, None]])
 
+    def bordered(self, u, t) -> tuple[float, float]:
+        """Sign and log|det| of [dR/du(u); t]: its sign changes at a branch point, not at a fold."""
+        _, A = self.augmented(u)
+        sign, logdet = np.linalg.slogdet(np.vstack([A, t]))
+        return float(sign), float(logdet)
+
     def tangent(self, u, previous):
         _, A = self.augmented(u)
         M = np.vstack([A, previous])
         rhs = np.zeros(len(u))
         rhs[-1] = 1.0
-        t = np.linalg.solve(M, rhs)
+        try:
+            t = np.linalg.solve(M, rhs)
+        except np.linalg.LinAlgError:  # exactly on a branch point: the tangent is not unique, keep the direction
+            t = np.linalg.lstsq(M, rhs, rcond=None)[0]
+            if not np.all(np.isfinite(t)) or np.linalg.norm(t) == 0:
+                t = np.array(previous, dtype=float)
         t /= np.linalg.norm(t)
         return t if t @ previous >= 0 else -t
 
@@ -300,7 +320,10 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
             break
         new_point = _point(c, u_new, t_new, iterations, monitor)
         new_events = _events(c, points[-1], new_point, u, t, u_new, ds, len(points) - 1, monitor, chord)
-        new_events = [_known_branch_point(e, settings) for e in new_events]
+        if start_tangent is not None and len(points) == 1:
+            # a switched branch starts on the branch point itself, where the bordered determinant vanishes
+            new_events = [e for e in new_events if e.kind != "branch-point"]
+        new_events = _unique_kinds([_known_branch_point(e, settings) for e in new_events])
         events += new_events
         points.append(new_point)
         u, t = u_new, t_new
@@ -321,6 +344,12 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
     return Branch(tuple(points), tuple(events), status, message)
 
 
+def _unique_kinds(events: list[Event]) -> list[Event]:
+    """One event of each kind per step (a fold relabelled as a known branch point and the determinant's own)."""
+    kinds: set[str] = set()
+    return [e for e in events if not (e.kind in kinds or kinds.add(e.kind))]
+
+
 def _known_branch_point(event: Event, settings: Settings) -> Event:
     if event.kind in ("fold", "branch-point") and any(
             abs(event.point.lam - lam) <= 1e-6 * (1 + abs(lam)) for lam in settings.stop_at_lam):
@@ -331,7 +360,7 @@ def _known_branch_point(event: Event, settings: Settings) -> Event:
 def _point(c: _Corrector, u, t, iterations, monitor) -> Point:
     x, lam = c.split(u)
     multipliers = monitor(x, lam) if monitor is not None else None
-    return Point(x, lam, t, iterations, multipliers)
+    return Point(x, lam, t, iterations, multipliers, c.bordered(u, t))
 
 
 def _outside(multipliers: np.ndarray, kind: str) -> int:
@@ -341,23 +370,19 @@ def _outside(multipliers: np.ndarray, kind: str) -> int:
     outside = np.abs(multipliers) > 1 + tol
     if kind == "period-doubling":
         return int(np.sum(outside & real & (multipliers.real < 0)))
-    if kind == "neimark-sacker":
-        return int(np.sum(outside & ~real))
-    return int(np.sum(outside & real & (multipliers.real > 0)))
+    return int(np.sum(outside & ~real))
 
 
-def _test_value(point: Point, kind: str) -> float:
-    """Scalar whose sign change marks the event."""
+def _test_value(point: Point, kind: str, reference: Point) -> float:
+    """Scalar whose sign change marks the event (``reference``: the bracket's first point, for scaling)."""
     if kind == "fold":
         return float(point.tangent[-1])
+    if kind == "branch-point":
+        sign, logdet = point.bordered
+        return sign * float(np.exp(np.clip(logdet - reference.bordered[1], -700, 700)))
     mu = point.multipliers
     real = np.abs(mu.imag) <= 1e-7 * np.maximum(1, np.abs(mu))
-    if kind == "period-doubling":
-        candidates = mu[real & (mu.real < 0)]
-    elif kind == "neimark-sacker":
-        candidates = mu[~real]
-    else:
-        candidates = mu[real & (mu.real > 0)]
+    candidates = mu[real & (mu.real < 0)] if kind == "period-doubling" else mu[~real]
     if len(candidates) == 0:
         return -1.0
     return float(np.max(np.abs(candidates)) - 1)
@@ -368,21 +393,25 @@ def _events(c, before: Point, after: Point, u, t, u_new, ds, index, monitor, cho
     kinds = []
     if np.sign(before.tangent[-1]) != np.sign(after.tangent[-1]):
         kinds.append("fold")
+    if before.bordered[0] != after.bordered[0] and before.bordered[0] != 0 and after.bordered[0] != 0:
+        kinds.append("branch-point")
     if before.multipliers is not None and after.multipliers is not None:
-        for kind in ("period-doubling", "neimark-sacker", "branch-point"):
+        for kind in ("period-doubling", "neimark-sacker"):
             if _outside(before.multipliers, kind) != _outside(after.multipliers, kind):
-                if kind == "branch-point" and "fold" in kinds:
-                    continue  # a real multiplier through +1 at a fold is the fold itself
                 kinds.append(kind)
     for kind in kinds:
-        located = _locate(c, u, t, ds, kind, before, after, monitor, chord)
-        found.append(Event(kind, located, index))
+        located, ok = _locate(c, u, t, ds, kind, before, after, monitor, chord)
+        found.append(Event(kind, located, index, ok, (before.lam, after.lam)))
     return found
 
 
-def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor, chord=None) -> Point:
-    """Illinois iteration on the arclength s in (0, ds) for the event's test function."""
-    f_a, f_b = _test_value(before, kind), _test_value(after, kind)
+def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor, chord=None) -> tuple[Point, bool]:
+    """Illinois iteration on the arclength s in (0, ds) for the event's test function.
+
+    Returns the located point and whether the location succeeded (False: the corrector failed inside the
+    bracket, and the point is the last one reached).
+    """
+    f_a, f_b = _test_value(before, kind, before), _test_value(after, kind, before)
     a, b = 0.0, ds
     best = after
     side = 0
@@ -392,12 +421,12 @@ def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor,
             s = 0.5 * (a + b)
         result = c.correct(u + s * t, t, chord)
         if result is None:
-            break
+            return best, False
         u_s, iterations = result
         point = _point(c, u_s, c.tangent(u_s, t), iterations, monitor if kind != "fold" else None)
         if kind == "fold" and monitor is not None:
             point = replace(point, multipliers=monitor(*c.split(u_s)))
-        f_s = _test_value(point, kind)
+        f_s = _test_value(point, kind, before)
         best = point
         if abs(b - a) < c.settings.locate_tol * max(ds, 1e-12) or f_s == 0:
             break
@@ -411,4 +440,4 @@ def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor,
             if side == 1:
                 f_b /= 2
             side = 1
-    return best
+    return best, True

@@ -20,11 +20,13 @@ from .rk4 import IntegrationError, PeriodMaps, check_steps
 
 @dataclass(frozen=True)
 class IntegrationSettings:
-    """Periods to settle and to record, fixed RK4 steps per excitation period."""
+    """Periods to settle and to record, RK4 steps per excitation period; ``events``: restart the steps at every
+    contact change (fourth order across the backlash kinks) instead of fixed steps straddling them."""
 
     settle_periods: int = 200
     record_periods: int = 20
     steps_per_period: int = 200
+    events: bool = False
 
     def __post_init__(self) -> None:
         check_steps(self.steps_per_period)
