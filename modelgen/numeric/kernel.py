@@ -295,27 +295,31 @@ class Kernel:
     # ------------------------------------------------------------------ batches
 
     def _batch_shape(self, which: int) -> tuple[int, ...]:
-        n, n_sw = self.n, self.model.n_switches
-        return {BATCH_RHS: (n,), BATCH_JAC: (n, n), BATCH_FWD: (n,), BATCH_OUTPUTS: (self.n_outputs,),
-                BATCH_SWITCH: (n_sw,), BATCH_SWITCH_JAC: (n_sw, n), BATCH_JAC_MODE: (n, n),
-                BATCH_RHS_MODE: (n,)}[which]
+        if not hasattr(self, "_shapes"):
+            n, n_sw = self.n, self.model.n_switches
+            self._shapes = {BATCH_RHS: (n,), BATCH_JAC: (n, n), BATCH_FWD: (n,), BATCH_OUTPUTS: (self.n_outputs,),
+                            BATCH_SWITCH: (n_sw,), BATCH_SWITCH_JAC: (n_sw, n), BATCH_JAC_MODE: (n, n),
+                            BATCH_RHS_MODE: (n,)}
+        return self._shapes[which]
 
     def batch(self, which: int, t, X, p, dt=None, dX=None, dp=None, indicators=None) -> np.ndarray:
         """Model functions at M points (t_j, X_j) in model time; see the module docstring.
 
         ``indicators`` (M x n_switches, values 0 or 1): the smooth piece for BATCH_JAC_MODE and BATCH_RHS_MODE.
         """
-        t = np.ascontiguousarray(t, dtype=float).ravel()
-        X = np.ascontiguousarray(X, dtype=float).reshape(len(t), self.n)
-        p = _vector(p, len(self.model.parameter_names), "the parameter vector")
+        t = np.ascontiguousarray(t, dtype=float).reshape(-1)
         M = len(t)
+        X = np.ascontiguousarray(X, dtype=float).reshape(M, self.n)
+        p = np.ascontiguousarray(p, dtype=float)
+        if p.shape != (len(self.model.parameter_names),):
+            raise SolveError(f"the parameter vector needs {len(self.model.parameter_names)} values, got {p.size}")
         shape = self._batch_shape(which)
         n_sw = self.model.n_switches
         if which in (BATCH_JAC_MODE, BATCH_RHS_MODE) and n_sw == 0:
             return self.batch(BATCH_JAC if which == BATCH_JAC_MODE else BATCH_RHS, t, X, p)
         if which in (BATCH_SWITCH, BATCH_SWITCH_JAC) and n_sw == 0:
             return np.zeros((M, *shape))
-        out = np.zeros((M, int(np.prod(shape))))
+        out = np.empty((M, shape[0] * shape[1] if len(shape) == 2 else shape[0]))
         if which == BATCH_FWD:
             dt = np.ascontiguousarray(dt, dtype=float).ravel()
             dX = np.ascontiguousarray(dX, dtype=float).reshape(M, self.n)

@@ -28,10 +28,10 @@ dR_i/dC_j = w^2 D^2 delta_ij - P diag(g_y,ij) E - w P diag(g_v,ij) E D; a
 right-hand side that jumps at a crossing (damping in contact only) adds the
 boundary terms of the moving integration limits.
 
-Stability comes from the monodromy matrix of the variational equation along
-the harmonic-balance orbit, integrated by RK4 with the steps restarted at the
-crossings (each smooth piece's own Jacobian on its steps), optionally from
-Hill's method as a cross-check. Unknown layout: X = vec(C), coordinate-major.
+Stability comes from the monodromy matrix over one period of the flow started
+on the harmonic-balance orbit (the kernel's product of RK4 step Jacobians, steps
+restarted at the crossings), optionally from Hill's method as a cross-check.
+Unknown layout: X = vec(C), coordinate-major.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SolveError
-from ..numeric.kernel import (BATCH_FWD, BATCH_JAC, BATCH_JAC_MODE, BATCH_RHS, BATCH_RHS_MODE, BATCH_SWITCH,
+from ..numeric.kernel import (BATCH_FWD, BATCH_JAC, BATCH_RHS, BATCH_RHS_MODE, BATCH_SWITCH,
                               BATCH_SWITCH_JAC, Kernel)
 from .stability import hill_exponents, multipliers_from_exponents
 
@@ -122,7 +122,7 @@ class HarmonicBalance:
     samples: int
     nu: int
     stability: str = "monodromy"
-    stability_steps: int = 100  # per base period: multipliers to about 1e-7 on the seed model
+    stability_steps: int = 200  # RK4 steps per excitation period: multipliers to about 1e-8 on the seed model
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -387,60 +387,14 @@ class HarmonicBalance:
         return np.linalg.eigvals(self.monodromy(X, omega, p))
 
     def monodromy(self, X, omega: float, p) -> np.ndarray:
-        """Monodromy matrix of the variational equation along the HB orbit over one base period.
-
-        RK4 on dPhi/dtheta = J(theta / w, x(theta)) Phi / w with ``stability_steps`` uniform steps per base
-        period, restarted at every crossing; each step uses the Jacobian of its own smooth piece.
-        """
-        w = omega / self.nu
+        """Monodromy matrix over the orbit's period nu T: the product of the kernel's RK4 step Jacobians along
+        the flow from the HB state at phase 0 (``stability_steps`` per excitation period, steps restarted at
+        every contact change, saltation where the right-hand side jumps)."""
         p = self._p(omega, p)
-        crossings, switches = self.crossings(X, omega, p)
-        S = self.stability_steps * self.nu
-        edges = np.union1d(2 * np.pi * np.arange(S + 1) / S, crossings)
-        a, b = edges[:-1], edges[1:]
-        h = b - a
-        stages = np.stack([a, 0.5 * (a + b), b], axis=1).ravel()
-        states = self.states_at(X, omega, stages)
-        n2 = 2 * self.n_dof
-        if self.model.n_switches:
-            middle = self.states_at(X, omega, 0.5 * (a + b))
-            piece = (self.kernel.batch(BATCH_SWITCH, np.zeros(len(a)), middle, p) > 0).astype(float)
-            J = self.kernel.batch(BATCH_JAC_MODE, stages / w, states, p, indicators=np.repeat(piece, 3, axis=0))
-        else:
-            J = self.kernel.batch(BATCH_JAC, stages / w, states, p)
-        J = J.reshape(len(a), 3, n2, n2) / w
-        A0, Ah, A1 = J[:, 0], J[:, 1], J[:, 2]
-        I = np.eye(n2)
-        hh = h[:, None, None]
-        K1 = A0
-        K2 = Ah @ (I + hh / 2 * K1)
-        K3 = Ah @ (I + hh / 2 * K2)
-        K4 = A1 @ (I + hh * K3)
-        steps = I + hh / 6 * (K1 + 2 * K2 + 2 * K3 + K4)
-        if self.model.discontinuous and len(crossings):
-            steps = self._with_saltation(steps, edges, crossings, switches, X, omega, p, piece)
-        return _ordered_product(steps)
-
-    def _with_saltation(self, steps, edges, crossings, switches, X, omega, p, piece):
-        """Insert the saltation matrix I + (f+ - f-) grad^T / (grad . f-) after each step that ends at a crossing."""
-        w = omega / self.nu
-        ends = np.searchsorted(edges, crossings) - 1  # the step ending at each crossing
-        states = self.states_at(X, omega, crossings)
-        tau = crossings / w
-        grads = self.kernel.batch(BATCH_SWITCH_JAC, tau, states, p)
-        before = piece[np.clip(ends, 0, len(piece) - 1)]
-        after = piece[(ends + 1) % len(piece)]
-        fm = self.kernel.batch(BATCH_RHS_MODE, tau, states, p, indicators=before)
-        fp = self.kernel.batch(BATCH_RHS_MODE, tau, states, p, indicators=after)
-        out = list(steps)
-        for k in sorted(range(len(crossings)), key=lambda k: -ends[k]):
-            grad = grads[k, switches[k]]
-            denom = grad @ fm[k]
-            if abs(denom) < 1e-300 or ends[k] < 0:
-                continue
-            saltation = np.eye(len(grad)) + np.outer(fp[k] - fm[k], grad) / denom
-            out[ends[k]] = saltation @ out[ends[k]]
-        return np.array(out)
+        x0 = self.states_at(X, omega, np.zeros(1))[0]
+        steps = self.stability_steps * self.nu
+        _, Phi, _ = self.kernel.segment(x0, p, np.zeros(len(p)), 0.0, 2 * np.pi / self.stability_steps, steps, True)
+        return Phi
 
     def hill_multipliers(self, X, omega: float, p) -> np.ndarray:
         """Floquet multipliers by Hill's method (the 2 n exponents picked from the Hill spectrum)."""
@@ -481,16 +435,6 @@ def _affine_switches(kernel: Kernel) -> bool:
     return bool(np.allclose(G[1:], G[0], rtol=1e-13, atol=1e-13))
 
 
-def _ordered_product(steps: np.ndarray) -> np.ndarray:
-    """steps[-1] @ ... @ steps[0] by pairwise (tree) reduction: log2(K) batched products."""
-    mats = steps
-    while len(mats) > 1:
-        pairs = len(mats) // 2
-        product = mats[1:2 * pairs:2] @ mats[0:2 * pairs:2]
-        mats = np.concatenate([product, mats[2 * pairs:]]) if len(mats) % 2 else product
-    return mats[0]
-
-
 def from_time_series(states: np.ndarray, n_dof: int, H: int) -> np.ndarray:
     """HB unknowns from samples of [y; y'] over exactly one base period (uniform, end point excluded)."""
     y = states[:, :n_dof]
@@ -507,7 +451,7 @@ def from_time_series(states: np.ndarray, n_dof: int, H: int) -> np.ndarray:
 
 
 def build_harmonic_balance(kernel: Kernel, harmonics: int, samples: int | None = None, nu: int = 1,
-                           stability: str = "monodromy", stability_steps: int = 100) -> HarmonicBalance:
+                           stability: str = "monodromy", stability_steps: int = 200) -> HarmonicBalance:
     """The harmonic balance of a model on its kernel (compiled C, or the Python kernel)."""
     H = int(harmonics)
     N = int(samples) if samples is not None else default_samples(H)

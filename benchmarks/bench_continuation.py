@@ -1,0 +1,185 @@
+"""Continuation against brute force on the seed model, the modelgen commands timed as whole processes.
+
+Usage: python benchmarks/bench_continuation.py [--repeats 3] [--no-cold] [--scaling]
+
+One run, case I, defaults, 300-3300 Hz, every fold and period doubling located:
+
+* `modelgen sweep ... --df 5` (up and down on two cores): the brute-force reference;
+* `modelgen shoot ... --no-switch` (period-1 branch) and `modelgen shoot ...` (with the period-2 branch);
+* `modelgen hb ...` (default H);
+
+each repeated (warm cache; median and min-max), plus the first `shoot` and `hb` with an empty cache, the
+RK4 step of the generated kernel against the hand-written C RK4 (benchmarks/bench_kernel.py), the cost of
+one continuation point split into residual, Jacobian, linear solve and stability, and with --scaling how
+that cost grows with H and with the number of coordinates (spur pair, helical pair, double-mesh train).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+RANGE = ["--fmin", "300", "--fmax", "3300"]
+COMMANDS = {
+    "sweep up+down 5 Hz (2 cores)": ["sweep", "double-mesh-helical", *RANGE, "--df", "5"],
+    "shoot, period-1 branch": ["shoot", "double-mesh-helical", *RANGE, "--no-switch"],
+    "shoot, with period-2 branch": ["shoot", "double-mesh-helical", *RANGE],
+    "hb, default H": ["hb", "double-mesh-helical", *RANGE],
+}
+MODELGEN = [sys.executable, "-m", "modelgen"]
+
+
+def run(command: list[str], env: dict | None = None) -> tuple[float, str]:
+    start = time.perf_counter()
+    result = subprocess.run(MODELGEN + command, capture_output=True, text=True, env=env)
+    seconds = time.perf_counter() - start
+    if result.returncode != 0:
+        raise SystemExit(f"{' '.join(command)} failed: {result.stderr.strip()}")
+    return seconds, result.stdout
+
+
+def events(stdout: str) -> str:
+    found = re.findall(r"(fold|period-doubling) at ([0-9.]+) Hz", stdout)
+    return ", ".join(f"{'F' if k == 'fold' else 'PD'} {float(f):.3f}" for k, f in found[:6])
+
+
+def whole_processes(repeats: int) -> dict[str, list[float]]:
+    times: dict[str, list[float]] = {name: [] for name in COMMANDS}
+    outputs = {}
+    for name, command in COMMANDS.items():
+        run(command)  # warm the cache
+    for _ in range(repeats):
+        for name, command in COMMANDS.items():
+            seconds, outputs[name] = run(command)
+            times[name].append(seconds)
+    reference = statistics.median(times["sweep up+down 5 Hz (2 cores)"])
+    print(f"\nwhole processes, warm cache, {repeats} repeats")
+    print(f"{'command':<32} {'median [s]':>10} {'min-max [s]':>13} {'sweep / it':>10}  events [Hz]")
+    for name, values in times.items():
+        med = statistics.median(values)
+        print(f"{name:<32} {med:10.2f} {min(values):6.2f}-{max(values):<6.2f} {reference / med:10.1f}  "
+              f"{events(outputs[name])}")
+    return times
+
+
+def cold_starts() -> None:
+    print("\nfirst run with an empty cache (derivation, code generation, compilation included)")
+    for name in ("shoot, with period-2 branch", "hb, default H"):
+        with tempfile.TemporaryDirectory() as cache:
+            env = dict(os.environ, MODELGEN_CACHE_DIR=cache)
+            seconds, _ = run(COMMANDS[name], env)
+            warm, _ = run(COMMANDS[name], env)
+        print(f"{name:<32} cold {seconds:6.1f} s, then warm {warm:5.2f} s")
+
+
+def timed(function, repeats: int = 20, rounds: int = 5) -> float:
+    function()
+    best = np.inf
+    for _ in range(rounds):
+        start = time.perf_counter()
+        for _ in range(repeats):
+            function()
+        best = min(best, (time.perf_counter() - start) / repeats)
+    return best
+
+
+def point_costs(model, harmonics: int = 10) -> dict[str, float]:
+    """Cost of the pieces of one continuation point near the upper fold (1420 Hz), in ms."""
+    from modelgen.analyses.hb import harmonic_balance, starting_guess
+    from modelgen.analyses.shooting import shooting_for, shooting_start
+    from modelgen.solvers.shooting import ShootingProblem
+
+    omega = model.omega_from_hz(1420)
+    p = model.casadi.parameter_vector(omega)
+    hb = harmonic_balance(model, harmonics)
+    X = starting_guess(model, hb, omega, p)
+    R, J, Jw = hb.jacobians(X, omega, p)
+    M = np.vstack([np.hstack([J, Jw[:, None]]), np.ones(len(X) + 1)])
+    hill = harmonic_balance(model, harmonics, stability="hill")
+    shooting = shooting_for(model, 200, 1, 1)
+    problem = ShootingProblem(shooting, p)
+    x0 = shooting_start(model, omega, p, 200)
+    Rs, Js, _ = problem.jacobian(x0, omega)
+    Ms = np.vstack([np.hstack([Js, np.ones((len(x0), 1))]), np.ones(len(x0) + 1)])
+    with threadpool_limits(1, "blas"):
+        return {
+            "HB residual": timed(lambda: hb.residual(X, omega, p)),
+            "HB Jacobian (with residual)": timed(lambda: hb.jacobians(X, omega, p)),
+            "HB bordered solve": timed(lambda: np.linalg.solve(M, np.ones(len(M)))),
+            "HB stability: monodromy": timed(lambda: hb.multipliers(X, omega, p)),
+            "HB stability: Hill": timed(lambda: hill.multipliers(X, omega, p), repeats=3),
+            "shooting residual": timed(lambda: problem.residual(x0 + 1e-12 * np.random.rand(len(x0)), omega)),
+            "shooting Jacobian (with residual)": timed(lambda: problem.jacobian(x0 + 1e-12 * np.random.rand(len(x0)),
+                                                                                omega)),
+            "shooting bordered solve": timed(lambda: np.linalg.solve(Ms, np.ones(len(Ms)))),
+            "shooting stability: eig of monodromy": timed(lambda: np.linalg.eigvals(problem.monodromy(x0, omega))),
+        }
+
+
+def print_point_costs() -> None:
+    from modelgen import load_model
+
+    costs = point_costs(load_model("double-mesh-helical"))
+    print("\ncost of the pieces of one continuation point at 1420 Hz (H = 10, 200 RK4 steps), best of 5 rounds")
+    for name, seconds in costs.items():
+        print(f"  {name:<40} {seconds * 1e3:8.3f} ms")
+
+
+def scaling() -> None:
+    from modelgen import load_model
+    from modelgen.analyses.hb import frequency_response
+
+    print("\nHB continuation 1300-1500 Hz against H (seed model) and against the model size (H = 10)")
+    seed = load_model("double-mesh-helical")
+    lo, hi = seed.omega_from_hz(1300), seed.omega_from_hz(1500)
+    print(f"{'model':<22} {'H':>3} {'unknowns':>8} {'points':>6} {'time [s]':>9} {'ms/point':>9}  folds [Hz]")
+    cases = [(seed, H) for H in (5, 10, 20, 40)]
+    cases += [(load_model(name), 10) for name in ("spur-pair", "helical-pair")]
+    for model, H in cases:
+        lo_m, hi_m = model.omega_from_hz(1300), model.omega_from_hz(1500)
+        frequency_response(model, lo_m, hi_m, harmonics=H)  # compile, warm
+        start = time.perf_counter()
+        response = frequency_response(model, lo_m, hi_m, harmonics=H)
+        seconds = time.perf_counter() - start
+        folds = ", ".join(f"{e.f_hz:.3f}" for e in response.folds)
+        unknowns = model.casadi.n_dof * (2 * H + 1)
+        print(f"{model.name:<22} {H:3d} {unknowns:8d} {len(response.points):6d} {seconds:9.2f} "
+              f"{1e3 * seconds / len(response.points):9.2f}  {folds}")
+    del lo, hi
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--no-cold", action="store_true", help="skip the empty-cache runs")
+    parser.add_argument("--scaling", action="store_true", help="also the growth with H and with the model size")
+    args = parser.parse_args()
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at the start")
+    whole_processes(args.repeats)
+    if not args.no_cold:
+        cold_starts()
+    sys.path.insert(0, str(Path(__file__).parent))
+    import bench_kernel
+
+    print("\nRK4 step, generated kernel against the hand-written C RK4:")
+    sys.argv = [sys.argv[0], "--repeats", "3"]
+    bench_kernel.main()
+    print_point_costs()
+    if args.scaling:
+        scaling()
+    print(f"\nload average {os.getloadavg()[0]:.2f} at the end")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
