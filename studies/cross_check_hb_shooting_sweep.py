@@ -4,7 +4,7 @@ Usage: python studies/cross_check_hb_shooting_sweep.py [--df 2]
 
 Prints the fold frequencies of both continuation methods and their relative
 difference, the stability agreement along the branch (shooting's monodromy
-multipliers against Hill's method at the same frequencies on the same branch
+multipliers against those of harmonic balance at the same frequencies on the same branch
 part), and the jump intervals of up and down sweeps. Writes
 studies/output/cross_check.png and .json.
 """
@@ -31,14 +31,14 @@ def main() -> None:
     out = args.out
     model = load_model("double-mesh-helical", {**args.overrides, "case": "I"})
     lo, hi = model.omega_from_hz(1300), model.omega_from_hz(1500)
-    hb = frequency_response(model, lo, hi, harmonics=10, samples=256)
+    hb = frequency_response(model, lo, hi)
     shot = shooting_response(model, lo, hi, steps=200, switch=False)[0]
     sweep = sweep_frequencies(model, frequency_grid(1300, 1500, df=args.df), "both", IntegrationSettings(300, 10, 200))
     plot_response(shot, out / "cross_check.png", ["u1", "u3", "z1"], sweep=sweep, extra=(hb,))
 
     f_hb = sorted(e.f_hz for e in hb.folds)
     f_sh = sorted(e.f_hz for e in shot.folds)
-    print(f"folds HB (H=10, N=256): {', '.join(f'{f:.3f}' for f in f_hb)} Hz")
+    print(f"folds HB (H={hb.harmonics}, N={hb.samples}): {', '.join(f'{f:.3f}' for f in f_hb)} Hz")
     print(f"folds shooting (200 steps): {', '.join(f'{f:.3f}' for f in f_sh)} Hz")
     # jump points: the edges of the multi-valued bands (a cluster of folds at one grazing point is one edge)
     edges_hb = [f for band in hb.multivalued_bands() for f in band]

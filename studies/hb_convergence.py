@@ -1,12 +1,16 @@
-"""Convergence of the harmonic-balance fold frequencies of the seed model in H and N.
+"""Convergence of the harmonic-balance fold frequencies of the seed model in H and N, against shooting.
 
 Usage: python studies/hb_convergence.py [--quick]
 
-The backlash force is non-smooth, so the AFT residual converges slowly in the
-number of time samples N, and the Fourier series slowly in H. The study traces
-case I over 1300-1500 Hz (the first multi-valued band) for a grid of (H, N),
-prints both fold frequencies and the time taken, and writes the table to
-studies/output/hb_convergence.json. The defaults of `modelgen hb` come from it.
+The Fourier integrals of the HB residual are split at the contact changes and
+each smooth piece is integrated exactly (to rounding) for integrand harmonics
+below N, so N only has to exceed the integrand's bandwidth, and the error left
+is the truncation in H. The study traces case I over 1300-1500 Hz (the first
+multi-valued band) for a grid of (H, N), prints both fold frequencies, their
+number (one per jump point: no clusters), their relative error against
+event-located shooting at 800 steps per period (an independent method) and the
+time taken, and writes studies/output/hb_convergence.json. The defaults of
+`modelgen hb` come from it.
 """
 
 from __future__ import annotations
@@ -18,31 +22,35 @@ from common import arguments
 
 from modelgen import load_model
 from modelgen.analyses.hb import frequency_response
-
+from modelgen.analyses.shooting import shooting_response
 
 
 def main() -> None:
     args = arguments(__doc__.splitlines()[0], calibrated=False)
     model = load_model("double-mesh-helical", {**args.overrides, "case": "I"})
     lo, hi = model.omega_from_hz(1300), model.omega_from_hz(1500)
-    grid = [(5, 128), (10, 64), (10, 128), (10, 256), (10, 512), (20, 256), (20, 512)]
+    reference = sorted(e.f_hz for e in shooting_response(model, lo, hi, steps=800, switch=False)[0].folds)
+    grid = [(3, None), (5, None), (5, 64), (7, None), (10, 22), (10, None), (10, 160), (15, None), (20, None),
+            (30, None), (40, None)]
     if args.quick:
-        grid = [(10, 128), (10, 256)]
+        grid = [(5, None), (10, None), (20, None)]
     rows = []
-    print(f"{'H':>3} {'N':>5} {'status':>10} {'lower [Hz]':>12} {'upper [Hz]':>12} {'points':>7} {'time [s]':>9}")
+    print(f"shooting (800 steps, events): folds {reference[0]:.5f}, {reference[1]:.5f} Hz")
+    print(f"{'H':>3} {'N':>5} {'folds':>5} {'lower [Hz]':>12} {'upper [Hz]':>12} {'max rel. error':>15} "
+          f"{'points':>7} {'time [s]':>9}")
     for H, N in grid:
         start = time.perf_counter()
         response = frequency_response(model, lo, hi, harmonics=H, samples=N)
         elapsed = time.perf_counter() - start
         folds = sorted(e.f_hz for e in response.folds)
-        rows.append({"H": H, "N": N, "status": response.status, "message": response.message,
-                     "folds_hz": folds, "points": len(response.points), "seconds": elapsed})
-        bands = response.multivalued_bands()  # its edges are the jump points, fold clusters merged
-        edges = [bands[0][0], bands[-1][1]] if bands else []
-        rows[-1]["band_edges_hz"] = edges
-        shown = [f"{f:12.3f}" for f in edges] + [f"{'-':>12}"] * (2 - len(edges))
-        print(f"{H:>3} {N:>5} {response.status:>10} {' '.join(shown)} {len(response.points):>7} {elapsed:9.1f}")
-    (args.out / "hb_convergence.json").write_text(json.dumps(rows, indent=2))
+        error = max(abs(a - b) / b for a, b in zip(folds, reference)) if len(folds) == 2 else None
+        rows.append({"H": H, "N": response.samples, "status": response.status, "folds_hz": folds,
+                     "relative_error": error, "points": len(response.points), "seconds": elapsed})
+        shown = " ".join(f"{f:12.5f}" for f in folds[:2]) if len(folds) >= 2 else f"{'-':>12} {'-':>12}"
+        err = f"{error:15.2e}" if error is not None else f"{'-':>15}"
+        print(f"{H:>3} {response.samples:>5} {len(folds):>5} {shown} {err} {len(response.points):>7} {elapsed:9.2f}")
+    (args.out / "hb_convergence.json").write_text(json.dumps({"shooting_folds_hz": reference, "rows": rows},
+                                                             indent=2))
 
 
 if __name__ == "__main__":

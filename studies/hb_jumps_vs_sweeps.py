@@ -1,6 +1,6 @@
 """Jump points of the seed model: harmonic-balance folds against up and down sweeps (1300-1500 Hz).
 
-Usage: python studies/hb_jumps_vs_sweeps.py [--df 2] [--harmonics 10] [--samples 256]
+Usage: python studies/hb_jumps_vs_sweeps.py [--df 2] [--harmonics 10] [--samples N]
 
 Case I, zeta = 0.05, sine stiffness: the paper's first multi-valued region. The
 sweep only sees stable solutions and jumps somewhere past each fold; the HB
@@ -26,7 +26,7 @@ def main() -> None:
     def options(parser):
         parser.add_argument("--df", type=float, default=2.0)
         parser.add_argument("--harmonics", type=int, default=10)
-        parser.add_argument("--samples", type=int, default=256)
+        parser.add_argument("--samples", type=int, default=None)
 
     args = arguments(__doc__.splitlines()[0], calibrated=False, extra=options, quick=False)
     out = args.out
