@@ -191,7 +191,8 @@ def test_cache_reuses_the_library_and_keys_on_flags(spur_pair, fresh_cache, comp
     library = compile_library(generated)
     assert len(compiler_calls) == 1
     assert library.parent == fresh_cache and library.exists()
-    assert sorted(p.name for p in fresh_cache.iterdir()) == [library.name], "temporary files left in the cache"
+    assert sorted(p.name for p in fresh_cache.iterdir() if not p.name.endswith(".lock")) == \
+        [library.name, library.name + ".sha256"], "temporary files left in the cache"
     mtime = library.stat().st_mtime_ns
 
     again = compile_library(generate_source(spur_pair.casadi))
@@ -239,8 +240,85 @@ def test_failing_compiler_raises_build_error(spur_pair, fresh_cache):
         pytest.skip("no 'false' program")
     with pytest.raises(BuildError) as info:
         compile_library(generate_source(spur_pair.casadi), compiler=false)
-    assert "spur_pair.c" in str(info.value) and "\n" not in str(info.value)
+    message = str(info.value)
+    assert "spur_pair.c" in message and "\n" not in message
+    # what failed and how: the compiler, its non-zero exit status, and that it said nothing
+    assert false in message and "exited with status 1" in message and "printed nothing" in message
     assert not any(fresh_cache.glob("*.so")), "a failed build left a library in the cache"
+
+
+def test_failing_compiler_message_quotes_its_first_line(spur_pair, fresh_cache, tmp_path):
+    loud = tmp_path / "loudcc"
+    loud.write_text("#!/bin/sh\necho 'fatal: out of licences' >&2\necho 'second line' >&2\nexit 4\n")
+    loud.chmod(0o755)
+    with pytest.raises(BuildError, match=r"exited with status 4: fatal: out of licences$"):
+        compile_library(generate_source(spur_pair.casadi), compiler=str(loud))
+
+
+def test_compiler_that_writes_nothing_is_an_error(spur_pair, fresh_cache):
+    true = shutil.which("true")
+    if true is None:
+        pytest.skip("no 'true' program")
+    with pytest.raises(BuildError, match="exited with status 0 but wrote no library"):
+        compile_library(generate_source(spur_pair.casadi), compiler=true)
+
+
+# --------------------------------------------------------------------------- damaged cache
+
+
+@pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
+@pytest.mark.parametrize("damage", ["truncate", "flip", "no checksum"])
+def test_damaged_library_is_rebuilt_once_with_a_warning(spur_pair, fresh_cache, compiler_calls, damage):
+    generated = generate_source(spur_pair.casadi)
+    library = compile_library(generated)
+    original = library.read_bytes()
+    if damage == "truncate":  # a full disk, an interrupted copy
+        library.write_bytes(original[: len(original) // 3])
+    elif damage == "flip":
+        library.write_bytes(original[:1000] + bytes([original[1000] ^ 0xFF]) + original[1001:])
+    else:  # a library from before checksums, or a lost checksum file
+        library.with_name(library.name + ".sha256").unlink()
+    messages = []
+    again = compile_library(generated, warn=messages.append)
+    assert again == library and len(compiler_calls) == 2
+    assert len(messages) == 1 and messages[0].startswith("warning:") and library.name in messages[0]
+    assert "rebuilding" in messages[0]
+    stored = library.with_name(library.name + ".sha256").read_text().strip()
+    assert stored == hashlib.sha256(library.read_bytes()).hexdigest()
+    compile_library(generated, warn=messages.append)
+    assert len(compiler_calls) == 2 and len(messages) == 1, "an intact library was rebuilt"
+
+
+@pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
+def test_library_that_fails_to_load_is_rebuilt(spur_pair, fresh_cache, compiler_calls):
+    generated = generate_source(spur_pair.casadi)
+    key = build_key(generated.files[generated.source_name], find_compiler(), COMPILE_FLAGS)
+    library = fresh_cache / f"libspur_pair-{key}{codegen.LIBRARY_SUFFIX}"
+    fresh_cache.mkdir()
+    # right checksum, but not a library: only loading it can tell (never loaded in this process before)
+    library.write_bytes(b"not a shared object\n" * 100)
+    library.with_name(library.name + ".sha256").write_text(hashlib.sha256(library.read_bytes()).hexdigest())
+    messages = []
+    loaded = load_compiled(spur_pair.casadi, warn=messages.append)
+    assert loaded.backend == "c" and loaded.library == library and len(compiler_calls) == 1
+    assert len(messages) == 1 and "loading" in messages[0] and "rebuilding" in messages[0]
+    x, p = np.array([0.3, -0.2]), spur_pair.casadi.parameter_vector(1.1)
+    np.testing.assert_allclose(loaded.evaluate("rhs", 0.4, x, p), spur_pair.vm().evaluate("rhs", 0.4, x, p),
+                               rtol=1e-13)
+
+
+@pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
+def test_unwritable_cache_falls_back_to_a_temporary_directory(spur_pair, tmp_path, monkeypatch, compiler_calls):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")  # a directory below a file cannot be created, whoever runs the test (root too)
+    monkeypatch.setenv("MODELGEN_CACHE_DIR", str(blocker / "cache"))
+    messages = []
+    library = compile_library(generate_source(spur_pair.casadi), warn=messages.append)
+    assert len(messages) == 1 and messages[0].startswith("warning:") and str(blocker / "cache") in messages[0]
+    assert library.exists() and blocker not in library.parents
+    assert library.parent == codegen.cache_dir() and str(library.parent) in messages[0]
+    compile_library(generate_source(spur_pair.casadi), warn=messages.append)
+    assert len(messages) == 1 and len(compiler_calls) == 1, "the temporary cache is not reused within the run"
 
 
 # --------------------------------------------------------------------------- no compiler

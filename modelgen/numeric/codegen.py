@@ -5,10 +5,20 @@ Generation is deterministic: the same model gives the same bytes. Compiled
 libraries are cached by a hash of the C source, the CasADi version, the
 compiler and its flags, and are written under a temporary name and moved into
 place with ``os.replace``, so concurrent processes never load a partial file.
+
+The cache defends itself: every library has a SHA-256 checksum beside it,
+checked before the library is loaded (loading a truncated library can end
+the process with a bus error), and a library that is damaged, has no checksum
+or fails to load is rebuilt once, with a warning. Builds of one library take a
+lock, so two processes that need it at once compile it once. A cache directory
+that cannot be written is replaced by a temporary one for the run, with a
+warning.
 """
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import functools
 import hashlib
 import os
@@ -19,11 +29,12 @@ import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping
+from typing import Callable, Iterator, Mapping, TypeVar
 
 import casadi as ca
 import numpy as np
 
+from ..atomic import atomic_write
 from ..errors import BuildError
 from .casadi_model import CasadiModel, all_function_names
 
@@ -48,7 +59,7 @@ class GeneratedSource:
         written = []
         for name, content in self.files.items():
             target = directory / name
-            _atomic_write(target, content)
+            atomic_write(target, content)
             written.append(target)
         return written
 
@@ -129,21 +140,6 @@ def _model_info_header(model: CasadiModel) -> str:
     return "\n".join(lines)
 
 
-def _atomic_write(target: Path, content: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(content)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file ordinary permissions
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 # --------------------------------------------------------------------------- compiling
 
 
@@ -155,12 +151,48 @@ def find_compiler() -> str | None:
     return None
 
 
-def cache_dir() -> Path:
+Warn = Callable[[str], None]
+
+
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
+def configured_cache_dir() -> Path:
+    """$MODELGEN_CACHE_DIR, else $XDG_CACHE_HOME/modelgen or ~/.cache/modelgen."""
     root = os.environ.get("MODELGEN_CACHE_DIR")
     if root:
         return Path(root)
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(base) / "modelgen"
+
+
+_USABLE: dict[str, Path] = {}
+
+
+def cache_dir(warn: Warn | None = None) -> Path:
+    """The cache directory, created if needed; a temporary one (with a warning, once) if it cannot be written."""
+    configured = configured_cache_dir()
+    key = str(configured)
+    if key not in _USABLE:
+        try:
+            configured.mkdir(parents=True, exist_ok=True)
+            with tempfile.NamedTemporaryFile(dir=configured, prefix=".probe-"):
+                pass
+            _USABLE[key] = configured
+        except OSError as exc:
+            fallback = Path(tempfile.mkdtemp(prefix="modelgen-cache-"))
+            atexit.register(shutil.rmtree, fallback, True)
+            (warn or _stderr)(f"warning: the cache directory {configured} cannot be written "
+                              f"({exc.strerror or exc}); using {fallback} for this run "
+                              "(set MODELGEN_CACHE_DIR to a writable directory to keep compiled models)")
+            _USABLE[key] = fallback
+    return _USABLE[key]
+
+
+def compiler_identity(compiler: str) -> str:
+    """The first line of ``compiler --version`` (or its path): what the cache keys and provenance record."""
+    return _compiler_identity(compiler)
 
 
 @functools.lru_cache(maxsize=8)
@@ -192,9 +224,10 @@ def build_key(source: bytes, compiler: str, flags: tuple[str, ...]) -> str:
 
 
 def compile_library(generated: GeneratedSource, flags: tuple[str, ...] = COMPILE_FLAGS,
-                    compiler: str | None = None) -> Path:
+                    compiler: str | None = None, warn: Warn | None = None) -> Path:
     """Compile (or reuse from the cache) the shared library of a generated model."""
-    return compile_source(generated.model.c_name, generated.files[generated.source_name], flags, compiler)
+    return compile_source(generated.model.c_name, generated.files[generated.source_name], flags, compiler,
+                          warn=warn)
 
 
 LIBRARY_SUFFIX = ".dylib" if sys.platform == "darwin" else ".so"
@@ -205,47 +238,125 @@ def _alias_path(c_name: str, alias: str, compiler: str, flags: tuple[str, ...]) 
 
 
 def cached_library(c_name: str, alias: str, flags: tuple[str, ...] = COMPILE_FLAGS) -> Path | None:
-    """A library compiled before under ``alias`` (a key that determines its source), if there is one."""
+    """A library compiled before under ``alias`` (a key that determines its source), if it is there and intact."""
     compiler = find_compiler()
     if compiler is None:
         return None
     path = _alias_path(c_name, alias, compiler, flags)
-    return path if path.exists() else None
+    return path if _problem(path) is None else None
 
 
 def compile_source(c_name: str, source: bytes, flags: tuple[str, ...] = COMPILE_FLAGS,
-                   compiler: str | None = None, alias: str | None = None) -> Path:
+                   compiler: str | None = None, alias: str | None = None, warn: Warn | None = None) -> Path:
     """Compile one C translation unit into a cached shared library and return its path.
 
-    With ``alias`` the library is filed under that key instead (see :func:`cached_library`).
+    With ``alias`` the library is filed under that key instead (see :func:`cached_library`). A cached library
+    that is damaged or has no checksum is rebuilt, with a warning.
     """
     compiler = compiler or find_compiler()
     if compiler is None:
         raise BuildError("no C compiler found (set CC or install gcc)")
     key = build_key(source, compiler, flags)
-    directory = cache_dir()
-    directory.mkdir(parents=True, exist_ok=True)
+    directory = cache_dir(warn)
     library = directory / f"lib{c_name}-{key}{LIBRARY_SUFFIX}"
     if alias is not None:
         library = _alias_path(c_name, alias, compiler, flags)
-    if library.exists():
+    if _problem(library) is None:
         return library
-    _compile(c_name, source, compiler, flags, directory, library)
+    with _locked(library):
+        problem = _problem(library)  # another process may have built it while this one waited
+        if problem is None:
+            return library
+        if problem != "missing":
+            (warn or _stderr)(f"warning: the cached library {library.name} {problem}; rebuilding it")
+        _compile(c_name, source, compiler, flags, directory, library)
     return library
 
 
+def _checksum_path(library: Path) -> Path:
+    return library.with_name(library.name + ".sha256")
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _problem(library: Path) -> str | None:
+    """None if the library is there and matches its checksum, else what is wrong with it."""
+    if not library.exists():
+        return "missing"
+    try:
+        stored = _checksum_path(library).read_text().strip()
+    except OSError:
+        return "has no checksum"
+    try:
+        actual = _digest(library)
+    except OSError as exc:
+        return f"cannot be read ({exc.strerror or exc})"
+    return None if actual == stored else "does not match its checksum (truncated or damaged)"
+
+
+@contextlib.contextmanager
+def _locked(library: Path) -> Iterator[None]:
+    """An exclusive lock on one library's build, held by one process at a time (where fcntl exists)."""
+    try:
+        import fcntl
+    except ImportError:  # no advisory locks: the atomic writes still keep every file whole
+        yield
+        return
+    with open(library.with_name(f".{library.name}.lock"), "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def discard(library: Path) -> None:
+    """Remove a cached library and its checksum (one that failed to load)."""
+    with _locked(library):
+        for path in (library, _checksum_path(library)):
+            with contextlib.suppress(FileNotFoundError):
+                path.unlink()
+
+
 def _compile(c_name: str, source: bytes, compiler: str, flags: tuple[str, ...], directory: Path, library: Path):
-    """Compile into a temporary file, then move it into place (atomic)."""
+    """Compile into a temporary file, then move it and its checksum into place (each atomic)."""
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
         src = Path(tmp) / f"{c_name}.c"
         src.write_bytes(source)
         out = Path(tmp) / library.name
-        command = [compiler, *flags, str(src), "-o", str(out), "-lm"]
-        result = subprocess.run(command, capture_output=True, text=True)
+        # the source is named relative to the build directory, so the library does not record a random path
+        command = [compiler, *flags, src.name, "-o", out.name, "-lm"]
+        try:
+            result = subprocess.run(command, capture_output=True, text=True, cwd=tmp)
+        except OSError as exc:
+            raise BuildError(f"compiling {c_name}.c failed: cannot run the compiler {compiler}: "
+                             f"{exc.strerror or exc}") from None
         if result.returncode != 0:
-            first = (result.stderr.strip().splitlines() or ["(no message)"])[0]
-            raise BuildError(f"compiling {c_name}.c failed: {first}")
+            lines = [line for line in result.stderr.strip().splitlines() if line.strip()]
+            said = f": {lines[0].strip()}" if lines else " and printed nothing"
+            raise BuildError(f"compiling {c_name}.c failed: the compiler {compiler} exited with status "
+                             f"{result.returncode}{said}")
+        if not out.exists():
+            raise BuildError(f"compiling {c_name}.c failed: the compiler {compiler} exited with status 0 "
+                             "but wrote no library")
+        atomic_write(_checksum_path(library), _digest(out).encode() + b"\n")
         os.replace(out, library)
+
+
+Loaded = TypeVar("Loaded")
+
+
+def load_or_rebuild(library: Path, load: Callable[[Path], Loaded], rebuild: Callable[[], Path],
+                    warn: Warn | None = None) -> Loaded:
+    """Load a cached library; if that fails, discard it, rebuild it once (with a warning) and load that."""
+    try:
+        return load(library)
+    except BuildError as exc:
+        (warn or _stderr)(f"warning: {exc}; rebuilding {library.name}")
+    discard(library)
+    return load(rebuild())
 
 
 @dataclass(frozen=True)
@@ -289,8 +400,13 @@ def load_compiled(model: CasadiModel, flags: tuple[str, ...] = COMPILE_FLAGS, wa
     if not compiler_or_warn(warn):
         return virtual_machine(model)
     generated = generate_source(model)
-    library = compile_library(generated, flags)
-    return LoadedModel(model, "c", library, load_functions(all_function_names(model), library))
+    names = all_function_names(model)
+
+    def load(library: Path) -> LoadedModel:
+        return LoadedModel(model, "c", library, load_functions(names, library))
+
+    return load_or_rebuild(compile_library(generated, flags, warn=warn), load,
+                           lambda: compile_library(generated, flags, warn=warn), warn)
 
 
 def load_functions(names, library: Path) -> dict[str, ca.Function]:

@@ -42,7 +42,7 @@ import numpy as np
 
 from ..errors import BuildError, SolveError
 from .casadi_model import CasadiModel
-from .codegen import TEMPLATE_DIR, cached_library, compile_source, compiler_or_warn, generate_c
+from .codegen import TEMPLATE_DIR, cached_library, compile_source, compiler_or_warn, generate_c, load_or_rebuild
 
 BATCH_RHS, BATCH_JAC, BATCH_FWD, BATCH_OUTPUTS, BATCH_SWITCH, BATCH_SWITCH_JAC, BATCH_JAC_MODE, BATCH_RHS_MODE = range(8)
 ROLES = ("coef", "coef_dir", "step", "step_var", "step_mode", "step_mode_var", "switch", "switch_jac", "switch_dir",
@@ -573,13 +573,15 @@ def load_kernel(model: CasadiModel, warn=None, identity: str | None = None) -> K
     """Generate, compile (cached) and load the kernel of a model; the Python kernel if there is no compiler.
 
     With ``identity`` (a key that determines the model's equations, see :mod:`modelgen.numeric.model_cache`)
-    a library compiled before is found without generating its source again.
+    a library compiled before is found without generating its source again. A library that fails to load is
+    rebuilt once.
     """
     if not compiler_or_warn(warn):
         return PythonKernel(build_kernel_functions(model))
     prefix = kernel_prefix(model)
+
+    def build() -> Path:
+        return compile_source(prefix, kernel_source(build_kernel_functions(model)), alias=identity, warn=warn)
+
     library = cached_library(prefix, identity) if identity else None
-    if library is None:
-        functions = build_kernel_functions(model)
-        library = compile_source(prefix, kernel_source(functions), alias=identity)
-    return Kernel(model, library)
+    return load_or_rebuild(library or build(), lambda path: Kernel(model, path), build, warn)

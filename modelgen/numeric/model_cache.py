@@ -7,8 +7,10 @@ symbols give the same CasADi functions, whatever the parameter values, which
 are inputs of those functions. So the functions are stored once, serialised by
 CasADi, under a key made of all of that plus the versions of modelgen's
 derivation code, CasADi and SymPy; parameter values are filled in at load time.
-Files are written atomically; a file that cannot be read is ignored (and
-rewritten), never trusted.
+Files are written atomically and carry a SHA-256 checksum of their content: a
+damaged serialised function can deserialise into a different function or crash
+the process, so a file that cannot be read or does not match its checksum is
+ignored with a warning (and rewritten), never trusted.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import sys
 from pathlib import Path
 from types import MappingProxyType
 from typing import TYPE_CHECKING
@@ -23,13 +26,14 @@ from typing import TYPE_CHECKING
 import casadi as ca
 
 from .casadi_model import CasadiModel, OutputInfo
-from .codegen import _atomic_write, cache_dir
+from ..atomic import atomic_write
+from .codegen import cache_dir
 
 if TYPE_CHECKING:
     from ..catalog import ModelDefinition
     from ..params import ParameterValues
 
-FORMAT = 1
+FORMAT = 2
 PACKAGE = Path(__file__).resolve().parent.parent
 CODE = ("catalog.py", "params.py", "symbolic", "numeric")
 
@@ -76,22 +80,44 @@ def _path(key: str, stage: str) -> Path:
     return cache_dir() / "models" / f"{key}-{stage}.json"
 
 
+def _checksum(data: dict) -> str:
+    body = {k: v for k, v in data.items() if k != "sha256"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
 def store(key: str, stage: str, data: dict) -> None:
-    """Write one stage (best effort: a cache that cannot be written is skipped)."""
+    """Write one stage with its checksum (best effort: a cache that cannot be written is skipped)."""
     path = _path(key, stage)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        _atomic_write(path, json.dumps(data).encode())
+        atomic_write(path, json.dumps({**data, "sha256": _checksum(data)}).encode())
     except OSError:
         pass
 
 
 def load(key: str, stage: str) -> dict | None:
+    """One stored stage, or None if there is none or it is damaged (then with a warning)."""
+    path = _path(key, stage)
     try:
-        data = json.loads(_path(key, stage).read_text())
-    except (OSError, ValueError):
+        text = path.read_text()
+    except FileNotFoundError:
         return None
-    return data if isinstance(data, dict) and data.get("format") == FORMAT else None
+    except (OSError, UnicodeDecodeError) as exc:
+        return _damaged(path, f"cannot be read ({exc})")
+    try:
+        data = json.loads(text)
+    except ValueError:
+        return _damaged(path, "is not valid JSON (truncated or damaged)")
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        return None  # written by another version of modelgen: replaced without comment
+    if data.get("sha256") != _checksum(data):
+        return _damaged(path, "does not match its checksum (damaged)")
+    return data
+
+
+def _damaged(path: Path, problem: str) -> None:
+    print(f"warning: the cached model {path.name} {problem}; deriving it again", file=sys.stderr)
+    return None
 
 
 def casadi_to_data(model: CasadiModel) -> dict:

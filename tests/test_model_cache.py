@@ -1,0 +1,79 @@
+"""The derivation cache survives damaged files: checksums, warnings, re-derivation.
+
+References: a damaged serialised CasADi function can deserialise into another
+function or crash the process (measured: of 300 one-character changes to the
+duffing right-hand side, about half deserialised without complaint and one
+segfaulted), so damage must be caught before deserialisation; the re-derived
+model is checked against the SymPy-free virtual machine of a fresh derivation.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from modelgen.numeric import model_cache
+from modelgen.pipeline import load_model
+
+
+@pytest.fixture
+def fresh_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("MODELGEN_CACHE_DIR", str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+def _stored(model) -> Path:
+    model.casadi  # derive and store
+    path = model_cache._path(model.derivation_key, "casadi")
+    assert path.exists()
+    return path
+
+
+def _rhs(model) -> np.ndarray:
+    p = model.casadi.parameter_vector(1.3)
+    return np.array(model.casadi.function("rhs")(0.4, [0.7, -0.2], p), dtype=float).ravel()
+
+
+def _flip_inside_a_function(text: str) -> str:
+    """One character changed inside a serialised function: still valid JSON."""
+    data = json.loads(text)
+    name = sorted(data["functions"])[0]
+    body = data["functions"][name]
+    i = len(body) // 2
+    data["functions"][name] = body[:i] + ("a" if body[i] != "a" else "b") + body[i + 1:]
+    return json.dumps(data)
+
+
+@pytest.mark.parametrize("damage", ["truncated", "flipped", "not JSON", "not an object"])
+def test_damaged_model_file_is_derived_again_with_a_warning(fresh_cache, capsys, damage):
+    reference = _rhs(load_model("duffing"))
+    path = _stored(load_model("duffing"))
+    text = path.read_text()
+    capsys.readouterr()
+    path.write_text({"truncated": text[: len(text) // 2], "flipped": _flip_inside_a_function(text),
+                     "not JSON": "\x00\x01garbage", "not an object": "[1, 2, 3]"}[damage])
+
+    model = load_model("duffing")
+    np.testing.assert_array_equal(_rhs(model), reference)
+    err = capsys.readouterr().err
+    if damage == "not an object":  # not a damaged file of this format: replaced without comment
+        assert err == ""
+    else:
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("warning: the cached model") and path.name in lines[0]
+    # rewritten intact: the next start reads it without a warning and without SymPy's derivation
+    assert model_cache.load(model.derivation_key, "casadi") is not None
+    assert capsys.readouterr().err == ""
+
+
+def test_intact_file_is_used_and_its_checksum_covers_every_field(fresh_cache):
+    model = load_model("duffing")
+    path = _stored(model)
+    data = json.loads(path.read_text())
+    assert data["sha256"] == model_cache._checksum(data)
+    data["state_names"] = ["y", "y_dot"]  # a change outside the functions is caught too
+    path.write_text(json.dumps(data))
+    assert model_cache.load(model.derivation_key, "casadi") is None
