@@ -6,9 +6,11 @@ import argparse
 import json
 from dataclasses import asdict
 import os
+import signal
 import sys
 from pathlib import Path
 
+from . import interrupt
 from .errors import ModelgenError
 from .params import parse_assignments
 
@@ -30,7 +32,12 @@ def _add_integration_options(parser: argparse.ArgumentParser, settle: int = 200,
 
 
 class _Parser(argparse.ArgumentParser):
-    """Argument errors as one line, like every other error."""
+    """Argument errors as one line, like every other error; options spelled out (a recorded command line is
+    re-run by ``modelgen rerun``, which has to recognise them)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str):
         self.exit(2, f"modelgen: error: {message} (see '{self.prog} --help')\n")
@@ -48,6 +55,10 @@ def _add_continuation_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-steps", type=int, default=5000)
     parser.add_argument("--plot", metavar="FILE.png")
     parser.add_argument("--coordinates", help="comma-separated coordinates to plot (default: all)")
+    parser.add_argument("--out", metavar="FILE.json",
+                        help="write the result with its continuation record (what --resume goes on from)")
+    parser.add_argument("--resume", metavar="FILE.json",
+                        help="go on from an interrupted run's --out file (same command); writes to it unless --out")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -105,6 +116,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--coordinates", help="comma-separated coordinates to plot (default: all)")
     p.add_argument("--measure", choices=("max", "amplitude", "rms"), default="max", help="plotted measure")
     p.add_argument("--serial", action="store_true", help="run up and down sweeps in one process")
+    p.add_argument("--resume", metavar="FILE",
+                   help="go on from an interrupted run's --out file (same command); writes to it unless --out")
 
     p = sub.add_parser("hb", help="frequency response by harmonic balance and arclength continuation")
     _add_model_options(p)
@@ -137,9 +150,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cases", default="I,II", help="comma-separated values of the model's 'case' parameter")
     _add_integration_options(p)
     p.add_argument("--plot", metavar="FILE.png", help="dynamic-factor time histories (paper Fig. 9 style)")
+    p.add_argument("--out", metavar="FILE", help="write the rows (.json or .csv)")
 
     p = sub.add_parser("report", help="derive, reduce, compile, statics and modes of a model in one go")
     _add_model_options(p)
+
+    p = sub.add_parser("rerun", help="re-run the command that made a result file and say whether it reproduces")
+    p.add_argument("file", help="a result file written by modelgen (.json, .csv or .npz)")
+    p.add_argument("--rtol", type=float, default=1e-9, help="relative tolerance per value (default 1e-9)")
+    p.add_argument("--atol", type=float, default=1e-12, help="absolute tolerance per value (default 1e-12)")
     return parser
 
 
@@ -151,6 +170,60 @@ def _model(args):
 
 def _emit(args, data: dict, text: str) -> None:
     print(json.dumps(data, indent=2) if args.json else text)
+
+
+# options that say where results go and how they look, not how they are computed
+_PRESENTATION = {"command", "model", "assignments", "parameter_file", "json", "out", "plot", "coordinates",
+                 "measure", "overlay_sweep", "resume", "serial", "argv", "dimensionless"}
+
+
+def _run_record(args, models) -> dict:
+    """What makes a result what it is: the models (equations, every parameter) and the solver settings."""
+    from .provenance import model_record
+
+    settings = {"command": args.command, **{k: v for k, v in vars(args).items() if k not in _PRESENTATION}}
+    return {"models": [model_record(m, getattr(args, "model", None)) for m in models], "settings": settings}
+
+
+def _provenance(args, models, kernel=None) -> dict:
+    from .provenance import provenance
+
+    record = _run_record(args, models)
+    result = provenance([(m, getattr(args, "model", None)) for m in models], record["settings"], kernel,
+                        getattr(args, "argv", None))
+    if getattr(args, "resume", None):
+        result["resumed_from"] = str(args.resume)
+    return result
+
+
+def _stored_for_resume(args, models):
+    """The file --resume names, checked against this command (None without --resume)."""
+    if not args.resume:
+        return None
+    from .resume import check_resumable
+    from .results import read_result
+
+    stored = read_result(args.resume)
+    check_resumable(stored, _run_record(args, models))
+    return stored
+
+
+def _interrupted_exit(partial: str | None, written: str | None, what: str, resumable: bool = True) -> int | None:
+    """Say what an interruption kept and return its exit code (None if the result is complete)."""
+    if not partial:
+        signum = interrupt.requested()
+        if signum is not None:  # the signal came after the last point: nothing is missing
+            print(f"modelgen: {interrupt.signal_name(signum)} arrived after the computation had finished; "
+                  "the result is complete", file=sys.stderr)
+        return None
+    if not resumable:
+        where = f"written to {written}, marked partial" if written else "printed above, marked partial"
+    else:
+        where = (f"written to {written}, marked partial (go on with --resume {written})" if written
+                 else "printed above, marked partial (with --out FILE it could be resumed)")
+    print(f"modelgen: {partial}; the finished {what} are {where}", file=sys.stderr)
+    signum = interrupt.requested()
+    return interrupt.exit_code(signum) if signum is not None else 1
 
 
 def cmd_models(args) -> int:
@@ -209,7 +282,7 @@ def cmd_modes(args) -> int:
 
     model = _model(args)
     result = modes(model)
-    _emit(args, modes_data(model, result), modes_text(model, result))
+    _emit(args, {**modes_data(model, result), "provenance": _provenance(args, [model])}, modes_text(model, result))
     return 0
 
 
@@ -219,7 +292,8 @@ def cmd_static(args) -> int:
 
     model = _model(args)
     result = statics(model)
-    _emit(args, static_data(model, result, args.dimensionless), static_text(model, result, args.dimensionless))
+    _emit(args, {**static_data(model, result, args.dimensionless), "provenance": _provenance(args, [model])},
+          static_text(model, result, args.dimensionless))
     return 0
 
 
@@ -268,6 +342,7 @@ def cmd_report(args) -> int:
         "modes": modes_data(model, modes),
         "codegen": {"files": sorted(generated.files), "backend": loaded.backend,
                     "library": str(loaded.library) if loaded.library else None},
+        "provenance": _provenance(args, [model], loaded),
     }
     text = "\n\n".join([
         derive_text(model),
@@ -308,14 +383,18 @@ def cmd_simulate(args) -> int:
             raise ModelgenError(f"--state needs comma-separated numbers, got '{args.state}'") from None
     result = simulate(model, f_hz=args.fm, omega=args.omega, settings=settings, state=state)
     data = simulation_data(result)
+    data["provenance"] = _provenance(args, [model], model.kernel())
     if args.plot:
         from .plots import plot_simulation
 
         data["plot"] = str(plot_simulation(result, model.casadi, args.plot))
     if args.out:
+        from .results import write_npz
+
         t = result.trajectory
-        np.savez(args.out, times=t.times, states=t.states, outputs=t.outputs, poincare=t.poincare,
-                 state_names=np.array(model.casadi.state_names), output_names=np.array(result.output_names))
+        write_npz(args.out, dict(times=t.times, states=t.states, outputs=t.outputs, poincare=t.poincare,
+                                 state_names=np.array(model.casadi.state_names),
+                                 output_names=np.array(result.output_names)), None, data["provenance"])
         data["out"] = args.out
     _emit(args, data, _simulation_text(result, data))
     return 0
@@ -346,32 +425,46 @@ def _simulation_text(result, data: dict) -> str:
 def cmd_sweep(args) -> int:
     from .progress import ProgressBar
     from .analyses.sweep import frequency_grid, sweep_frequencies
+    from .measures import coordinate_indices
     from .results import sweep_data, write_sweep
+    from .resume import sweep_branches
 
     _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
     _check_output(args.out, (".csv", ".json", ".npz"), "--out")
+    _check_output(args.resume, (".csv", ".json", ".npz"), "--resume")
+    out = args.out or args.resume
     settings = _settings(args)
     grid = frequency_grid(args.fmin, args.fmax, args.df, args.n)
     model = _model(args)
     coordinates = args.coordinates.split(",") if args.coordinates else None
+    if coordinates:
+        names = list(coordinate_indices(model.casadi))
+        unknown = [c for c in coordinates if c not in names]
+        if unknown:
+            raise ModelgenError(f"unknown coordinate(s) {', '.join(unknown)} (have {', '.join(names)})")
+    stored = _stored_for_resume(args, [model])
+    directions = ("up", "down") if args.direction == "both" else (args.direction,)
+    resume = sweep_branches(stored, model, grid, directions) if stored else None
     progress = ProgressBar("sweep up" if args.direction != "down" else "sweep down", enabled=None if not args.json else False)
     if not args.json:
         model.kernel()  # compile before the progress bar starts
-    result = sweep_frequencies(model, grid, args.direction, settings, progress=progress, parallel=not args.serial)
-    if coordinates:
-        unknown = [c for c in coordinates if c not in result.coordinate_names]
-        if unknown:
-            raise ModelgenError(f"unknown coordinate(s) {', '.join(unknown)} (have {', '.join(result.coordinate_names)})")
-    data = sweep_data(result)
-    if args.out:
-        data["out"] = str(write_sweep(result, args.out))
-    if args.plot:
+    result = sweep_frequencies(model, grid, args.direction, settings, progress=progress, parallel=not args.serial,
+                               resume=resume)
+    if progress.enabled and result.interrupted:
+        sys.stderr.write("\n")
+    provenance = _provenance(args, [model], model.kernel())
+    data = sweep_data(result, provenance)
+    if out:
+        data["out"] = str(write_sweep(result, out, provenance))
+    if args.plot and not result.interrupted:
         from .plots import plot_sweep
 
         data["plot"] = str(plot_sweep(result, args.plot, coordinates, args.measure))
     errors = [b for b in result.branches if b.error]
     lines = [f"model {result.model}: {len(grid)} frequencies {grid[0]:g}-{grid[-1]:g} Hz, "
              f"directions: {', '.join(b.direction for b in result.branches)}"]
+    if data["partial"]:
+        lines.append(f"partial: {data['partial']}" + (" (no plot drawn)" if args.plot else ""))
     for jump in result.jumps:
         lines.append(f"jump ({jump.direction}) in {jump.coordinate}: {jump.f_from_hz:.1f} -> {jump.f_to_hz:.1f} Hz, "
                      f"amplitude/w {jump.amplitude_from:.4g} -> {jump.amplitude_to:.4g}")
@@ -387,6 +480,9 @@ def cmd_sweep(args) -> int:
         if key in data:
             lines.append(f"wrote {data[key]}")
     _emit(args, data, "\n".join(lines))
+    code = _interrupted_exit(data["partial"], data.get("out"), "frequencies")
+    if code is not None:
+        return code
     if errors:
         print(f"modelgen: error: {errors[0].error}; partial results kept", file=sys.stderr)
         return 1
@@ -396,8 +492,10 @@ def cmd_sweep(args) -> int:
 def cmd_loadshare(args) -> int:
     from .analyses.loadshare import load_sharing
     from .measures import DYNAMIC_FACTOR_DEFINITION
+    from .results import write_json, write_rows
 
     _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
+    _check_output(args.out, (".json", ".csv"), "--out")
     settings = _settings(args)
     try:
         freqs = [float(f) for f in args.fm.split(",")]
@@ -406,8 +504,22 @@ def cmd_loadshare(args) -> int:
     cases = [c.strip() for c in args.cases.split(",")]
     result = load_sharing(args.model, cases, freqs, parse_assignments(args.assignments), args.parameter_file,
                           settings)
-    data = {"model": args.model, "rows": [asdict(r) for r in result.rows]}
-    if args.plot:
+    partial = None
+    if result.interrupted:
+        done = len({(r.case, r.f_mesh_hz) for r in result.rows})
+        partial = f"{result.interrupted}: {done} of {len(cases) * len(freqs)} (case, frequency) pairs done"
+    kernel = result.models[0].kernel() if result.models else None
+    rows = [asdict(r) for r in result.rows]
+    data = {"model": args.model, "partial": partial, "rows": rows,
+            "provenance": _provenance(args, list(result.models), kernel)}
+    if args.out:
+        if args.out.endswith(".csv"):
+            write_rows(args.out, f"modelgen loadshare of {args.model}: one row per case, mesh frequency and mesh; "
+                       f"{DYNAMIC_FACTOR_DEFINITION}", rows, partial, data["provenance"])
+        else:
+            write_json(data, args.out)
+        data["out"] = args.out
+    if args.plot and not partial:
         from .plots import plot_load_sharing
 
         data["plot"] = str(plot_load_sharing(result.simulations, args.plot))
@@ -418,10 +530,14 @@ def cmd_loadshare(args) -> int:
                      f"{r.dynamic_factor_max:8.4f} {r.static_share:13.4f} "
                      f"{r.share_mean:12.4f} ({r.share_min:.4f}-{r.share_max:.4f})")
     lines.append(DYNAMIC_FACTOR_DEFINITION)
-    if "plot" in data:
-        lines.append(f"wrote {data['plot']}")
+    if partial:
+        lines.append(f"partial: {partial}")
+    for key in ("out", "plot"):
+        if key in data:
+            lines.append(f"wrote {data[key]}")
     _emit(args, data, "\n".join(lines))
-    return 0
+    code = _interrupted_exit(partial, data.get("out"), "rows", resumable=False)
+    return 0 if code is None else code
 
 
 def _omega_range(args, model):
@@ -477,20 +593,50 @@ def _progress_printer(args):
     return quiet, progress
 
 
+def _continuation_partial(responses) -> str | None:
+    """Why a continuation is partial: which branch a signal stopped, after how many points, where."""
+    stopped = next((r for r in responses if r.interrupted), None)
+    if stopped is None:
+        return None
+    which = "the branch" if stopped is responses[0] else f"the period-{stopped.nu} branch"
+    where = f", up to {stopped.points[-1].f_hz:.6g} Hz" if stopped.points and stopped.parameter is None else ""
+    return f"{interrupt.reason() or 'interrupted'}: {which} has {len(stopped.points)} points{where}"
+
+
+def _continuation_record(responses) -> list[dict]:
+    from .solvers.records import branch_record
+
+    return [{"nu": r.nu, "branch": branch_record(r.solver_branch)} for r in responses]
+
+
+def _write_continuation(args, data: dict, responses) -> None:
+    """--out (or the --resume file): the result with its continuation record."""
+    from .results import write_json
+
+    out = args.out or args.resume
+    if out:
+        data["out"] = str(write_json({**data, "continuation": _continuation_record(responses)}, out))
+
+
 def cmd_shoot(args) -> int:
     from .analyses.shooting import shooting_response
+    from .resume import continuation_branches
     from .results import response_data
     from .solvers.shooting import check_shooting
 
     _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
+    _check_output(args.out, (".json",), "--out")
+    _check_output(args.resume, (".json",), "--resume")
     check_shooting(args.steps_per_period, args.segments, args.nu)
     model = _model(args)
+    stored = _stored_for_resume(args, [model])
     quiet, progress = _progress_printer(args)
     _announce_build(model, quiet)
     lo, hi = _omega_range(args, model)
     responses = shooting_response(model, lo, hi, args.steps_per_period, args.segments, args.nu, args.ds,
                                   args.ds_max, args.max_steps, "down" if args.down else "up",
-                                  switch=not args.no_switch, progress=progress, events=not args.fixed_steps)
+                                  switch=not args.no_switch, progress=progress, events=not args.fixed_steps,
+                                  resume=continuation_branches(stored) if stored else ())
     if not quiet:
         sys.stderr.write("\n")
     main_response = responses[0]
@@ -500,7 +646,10 @@ def cmd_shoot(args) -> int:
                       + ") + pseudo-arclength continuation, monodromy multipliers")
     data["steps_per_period"], data["segments"] = args.steps_per_period, args.segments
     data["switched_branches"] = [response_data(r) for r in responses[1:]]
-    if args.plot:
+    data["partial"] = _continuation_partial(responses)
+    data["provenance"] = _provenance(args, [model], model.kernel())
+    _write_continuation(args, data, responses)
+    if args.plot and not data["partial"]:
         from .plots import plot_response
 
         coordinates = args.coordinates.split(",") if args.coordinates else None
@@ -508,9 +657,15 @@ def cmd_shoot(args) -> int:
     lines = []
     for r in responses:
         lines += _response_lines(r, f"shooting, period {r.nu} T")
-    if "plot" in data:
-        lines.append(f"wrote {data['plot']}")
+    if data["partial"]:
+        lines.append(f"partial: {data['partial']}" + (" (no plot drawn)" if args.plot else ""))
+    for key in ("out", "plot"):
+        if key in data:
+            lines.append(f"wrote {data[key]}")
     _emit(args, data, "\n".join(lines))
+    code = _interrupted_exit(data["partial"], data.get("out"), "points")
+    if code is not None:
+        return code
     failed = [r for r in responses if r.status in ("stalled", "newton-failed")]
     if failed:
         print(f"modelgen: error: continuation {failed[0].status}: {failed[0].message}; partial branch kept",
@@ -521,34 +676,43 @@ def cmd_shoot(args) -> int:
 
 def cmd_hb(args) -> int:
     from .analyses.hb import frequency_response, parameter_response
+    from .resume import continuation_branches
     from .results import response_data
     from .solvers.hb import check_discretisation, default_samples
 
     _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
-    samples = args.samples if args.samples is not None else default_samples(max(args.harmonics, 1))
-    check_discretisation(args.harmonics, samples, args.nu)
+    _check_output(args.out, (".json",), "--out")
+    _check_output(args.resume, (".json",), "--resume")
+    args.samples = args.samples if args.samples is not None else default_samples(max(args.harmonics, 1))
+    check_discretisation(args.harmonics, args.samples, args.nu)
     model = _model(args)
+    stored = _stored_for_resume(args, [model])
+    resume = continuation_branches(stored)[0][1] if stored else None
     quiet, progress = _progress_printer(args)
     _announce_build(model, quiet)
     if args.param:
         if args.pmin is None or args.pmax is None or args.fm is None:
             raise ModelgenError("--param needs --pmin, --pmax and --fm")
         response = parameter_response(model, args.param, args.pmin, args.pmax, model.omega_from_hz(args.fm),
-                                      args.harmonics, samples, args.nu, args.ds or 0.03, args.ds_max or 0.03,
-                                      args.max_steps, progress=progress, stability_method=args.stability)
+                                      args.harmonics, args.samples, args.nu, args.ds or 0.03, args.ds_max or 0.03,
+                                      args.max_steps, progress=progress, stability_method=args.stability,
+                                      resume=resume)
     else:
         lo, hi = _omega_range(args, model)
-        response = frequency_response(model, lo, hi, args.harmonics, samples, args.nu, args.ds, args.ds_max,
+        response = frequency_response(model, lo, hi, args.harmonics, args.samples, args.nu, args.ds, args.ds_max,
                                       args.max_steps, "down" if args.down else "up", progress=progress,
-                                      stability_method=args.stability)
+                                      stability_method=args.stability, resume=resume)
     if not quiet:
         sys.stderr.write("\n")
     data = response_data(response)
     data["method"] = ("harmonic balance (Fourier integrals split at every contact change, exact quadrature of each "
                       "smooth piece) + pseudo-arclength continuation, Floquet multipliers from "
                       + ("the monodromy along the orbit" if args.stability == "monodromy" else "Hill's method"))
+    data["partial"] = _continuation_partial([response])
+    data["provenance"] = _provenance(args, [model], model.kernel())
+    _write_continuation(args, data, [response])
     coordinates = args.coordinates.split(",") if args.coordinates else None
-    if args.plot:
+    if args.plot and not data["partial"]:
         from .plots import plot_response
 
         sweep = None
@@ -561,9 +725,15 @@ def cmd_hb(args) -> int:
     label = (f"harmonic balance H = {response.harmonics}, N = {response.samples}"
              + (f", nu = {response.nu}" if response.nu > 1 else ""))
     lines = _response_lines(response, label, args.param)
-    if "plot" in data:
-        lines.append(f"wrote {data['plot']}")
+    if data["partial"]:
+        lines.append(f"partial: {data['partial']}" + (" (no plot drawn)" if args.plot else ""))
+    for key in ("out", "plot"):
+        if key in data:
+            lines.append(f"wrote {data[key]}")
     _emit(args, data, "\n".join(lines))
+    code = _interrupted_exit(data["partial"], data.get("out"), "points")
+    if code is not None:
+        return code
     if response.status in ("stalled", "newton-failed"):
         print(f"modelgen: error: continuation {response.status}: {response.message}; partial branch kept",
               file=sys.stderr)
@@ -571,25 +741,43 @@ def cmd_hb(args) -> int:
     return 0
 
 
+def cmd_rerun(args) -> int:
+    from .rerun import rerun
+
+    report = rerun(args.file, args.rtol, args.atol)
+    print("\n".join(report.lines))
+    return 0 if report.reproduces else 1
+
+
 COMMANDS = {
     "models": cmd_models, "params": cmd_params, "derive": cmd_derive, "modes": cmd_modes,
     "static": cmd_static, "codegen": cmd_codegen, "report": cmd_report,
     "simulate": cmd_simulate, "sweep": cmd_sweep, "loadshare": cmd_loadshare, "hb": cmd_hb,
-    "shoot": cmd_shoot,
+    "shoot": cmd_shoot, "rerun": cmd_rerun,
 }
+
+# commands whose finished points a signal does not lose (see modelgen.interrupt)
+KEEPING = ("sweep", "hb", "shoot", "loadshare")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
+    args.argv = argv
     try:
+        if args.command in KEEPING:
+            with interrupt.handling():
+                return COMMANDS[args.command](args)
         return COMMANDS[args.command](args)
     except ModelgenError as exc:
         print(f"modelgen: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("modelgen: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(f"modelgen: interrupted by {interrupt.signal_name(signum)} before anything finished was written",
+              file=sys.stderr)
+        return interrupt.exit_code(signum)
     except BrokenPipeError:  # output piped into head, grep -m...: not an error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

@@ -60,6 +60,11 @@ class FrequencyResponse:
     message: str
     omega_h: float
     length_scale: float
+    solver_branch: Branch | None = field(default=None, repr=False, compare=False)  # as the driver traced it
+
+    @property
+    def interrupted(self) -> bool:
+        return self.status == "interrupted"
 
     @property
     def folds(self) -> tuple[ResponseEvent, ...]:
@@ -87,11 +92,12 @@ def coordinate_extremes(outputs: np.ndarray, index: dict[str, int], length: floa
 
 
 def package_branch(model: Model, branch: Branch, p: np.ndarray, index: int | None, measures: Measures,
-                   harmonics: int, samples: int, nu: int) -> FrequencyResponse:
+                   harmonics: int, samples: int, nu: int, traced: Branch | None = None) -> FrequencyResponse:
     """A solver branch as a frequency response: frequencies in Hz, coordinates measured along each orbit.
 
     ``index`` is the parameter-vector index of the continuation parameter (None: the frequency);
-    ``measures(x, omega, p)`` gives the coordinate extremes of the orbit with unknowns x.
+    ``measures(x, omega, p)`` gives the coordinate extremes of the orbit with unknowns x; ``traced`` the
+    branch as the driver returned it, if ``branch`` was trimmed from it (what a resumed run goes on from).
     """
     omega_h, length = model.scales()
 
@@ -121,5 +127,5 @@ def package_branch(model: Model, branch: Branch, p: np.ndarray, index: int | Non
         model=model.name, harmonics=harmonics, samples=samples, nu=nu,
         parameter=None if index is None else model.casadi.parameter_names[index],
         points=tuple(points), events=tuple(events), status=branch.status, message=branch.message,
-        omega_h=omega_h, length_scale=length,
+        omega_h=omega_h, length_scale=length, solver_branch=traced or branch,
     )

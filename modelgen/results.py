@@ -1,14 +1,27 @@
-"""Result files: JSON-ready dictionaries, CSV and NPZ writers for simulations and sweeps."""
+"""Result files: JSON-ready dictionaries, CSV and NPZ writers and readers for simulations, sweeps, branches.
+
+Every file is written atomically and carries its provenance (see
+:mod:`modelgen.provenance`) and, if it is partial, why: JSON under
+``provenance`` and ``partial``, CSV in ``# provenance: {...}`` and
+``# partial: ...`` header lines, NPZ as the arrays ``provenance`` (JSON text)
+and ``partial``. A sweep stores the scaled state at the end of each frequency
+(``state_*``, where the next frequency starts) at full precision, and a
+continuation its solver record (``continuation``), so ``--resume`` can go on
+from a partial file.
+"""
 
 from __future__ import annotations
 
 import csv
+import io
 import json
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from .atomic import atomic_file
 from .measures import DYNAMIC_FACTOR_DEFINITION
 from .errors import ModelgenError
 
@@ -44,25 +57,42 @@ def simulation_data(result) -> dict:
     }
 
 
-def sweep_data(result) -> dict:
+def sweep_partial(result) -> str | None:
+    """Why a sweep is partial ('interrupted by SIGINT: up 37 of 601 frequencies, ...'), None if it is not."""
+    reasons = [b.interrupted for b in result.branches if b.interrupted]
+    if not reasons:
+        return None
+    counts = ", ".join(f"{b.direction} {len(b.points)} of {len(result.f_hz)} frequencies" for b in result.branches)
+    return f"{reasons[0]}: {counts}"
+
+
+def _branch_status(branch) -> dict:
+    return {"points": len(branch.points), "error": branch.error, "interrupted": branch.interrupted}
+
+
+def sweep_data(result, provenance: dict | None = None) -> dict:
     branches = {}
     for branch in result.branches:
         columns = result.table(branch)
         branches[branch.direction] = {
-            "error": branch.error,
-            "points": len(branch.points),
+            **_branch_status(branch),
             **{key: value.tolist() for key, value in columns.items()},
+            "state": [[float(v) for v in pt.poincare[-1]] for pt in branch.points],
         }
     return {
         "model": result.model,
+        "partial": sweep_partial(result),
         "settings": asdict(result.settings),
         "omega_h": result.omega_h,
         "length_scale_m": result.length_scale,
         "coordinates": list(result.coordinate_names),
         "coordinates_unit": "dimensionless: divided by the length scale L (half backlash of the first mesh)",
         "branches": branches,
+        "state_names": list(result.state_names),
+        "state_unit": "scaled state at the end of the recorded periods, where the next frequency starts",
         "jumps": [asdict(j) for j in result.jumps],
         "multivalued_bands": _sweep_bands(result),
+        "provenance": provenance,
     }
 
 
@@ -73,31 +103,166 @@ def _sweep_bands(result) -> dict[str, list[list[float]]]:
     return {name: [list(b) for b in result.bands(name)] for name in result.coordinate_names}
 
 
-def write_sweep(result, path: str | Path) -> Path:
-    """Write a sweep as .json, .csv (one row per direction and frequency) or .npz."""
+def write_json(data: dict, path: str | Path) -> Path:
+    """Write a result dictionary as JSON, atomically; a ``continuation`` record (solver data, long) compactly."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    readable = {k: v for k, v in data.items() if k != "continuation"}
+    text = json.dumps(readable, indent=1)
+    if "continuation" in data:
+        text = text[:-2] + ',\n "continuation": ' + json.dumps(data["continuation"], separators=(",", ":")) + "\n}"
+    with atomic_file(path, "w") as handle:
+        handle.write(text + "\n")
+    return path
+
+
+def _csv_header(title: str, partial: str | None, extra: dict[str, Any], provenance: dict | None) -> list[str]:
+    lines = [f"# {title}"]
+    if partial:
+        lines.append(f"# partial: {partial}")
+    lines += [f"# {key}: {json.dumps(value)}" for key, value in extra.items()]
+    if provenance is not None:
+        lines.append(f"# provenance: {json.dumps(provenance)}")
+    return lines
+
+
+def write_sweep(result, path: str | Path, provenance: dict | None = None) -> Path:
+    """Write a sweep as .json, .csv (one row per direction and frequency) or .npz, atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = sweep_partial(result)
+    state_columns = [f"state_{name}" for name in result.state_names]
     if path.suffix == ".json":
-        path.write_text(json.dumps(sweep_data(result), indent=2))
-    elif path.suffix == ".csv":
-        with path.open("w", newline="") as handle:
-            writer = None
-            for branch in result.branches:
+        return write_json(sweep_data(result, provenance), path)
+    if path.suffix == ".csv":
+        header = _csv_header(f"modelgen sweep of {result.model}: one row per direction and frequency; coordinates "
+                             "divided by the length scale L; state_* the scaled state at the end of the recorded "
+                             "periods (where the next frequency starts)", partial,
+                             {"branches": {b.direction: _branch_status(b) for b in result.branches}}, provenance)
+        with atomic_file(path, "w", newline="") as handle:
+            handle.write("\n".join(header) + "\n")
+            writer = csv.writer(handle)
+            for i, branch in enumerate(result.branches):
                 columns = result.table(branch)
-                if writer is None:
-                    writer = csv.writer(handle)
-                    writer.writerow(["direction", *columns])
-                for row in zip(*columns.values()):
-                    writer.writerow([branch.direction, *(f"{v:.10g}" for v in row)])
-    elif path.suffix == ".npz":
+                if i == 0:
+                    writer.writerow(["direction", *columns, *state_columns])
+                states = [pt.poincare[-1] for pt in branch.points]
+                for row, state in zip(zip(*columns.values()), states):
+                    writer.writerow([branch.direction, *(f"{v:.10g}" for v in row), *(repr(float(v)) for v in state)])
+        return path
+    if path.suffix == ".npz":
         arrays = {}
         for branch in result.branches:
             for key, value in result.table(branch).items():
                 arrays[f"{branch.direction}_{key}"] = value
-        np.savez(path, **arrays)
-    else:
-        raise ModelgenError(f"unknown output format '{path.suffix}' (use .json, .csv or .npz)")
+            arrays[f"{branch.direction}_state"] = np.array([pt.poincare[-1] for pt in branch.points]).reshape(
+                len(branch.points), len(result.state_names))
+        arrays["state_names"] = np.array(result.state_names)
+        arrays["branches"] = np.array(json.dumps({b.direction: _branch_status(b) for b in result.branches}))
+        return write_npz(path, arrays, partial, provenance)
+    raise ModelgenError(f"unknown output format '{path.suffix}' (use .json, .csv or .npz)")
+
+
+def write_npz(path: str | Path, arrays: dict[str, np.ndarray], partial: str | None, provenance: dict | None) -> Path:
+    """Arrays as .npz, with ``partial`` and ``provenance`` (JSON text) beside them, atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_file(path) as handle:
+        np.savez(handle, **arrays, partial=np.array(partial or ""), provenance=np.array(json.dumps(provenance)))
     return path
+
+
+def write_rows(path: str | Path, title: str, rows: list[dict], partial: str | None, provenance: dict | None) -> Path:
+    """Rows of a table as CSV with the header lines, atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_file(path, "w", newline="") as handle:
+        handle.write("\n".join(_csv_header(title, partial, {}, provenance)) + "\n")
+        if rows:
+            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+    return path
+
+
+# --------------------------------------------------------------------------- reading
+
+
+@dataclass(frozen=True)
+class StoredResult:
+    """A result file read back: its provenance, why it is partial (None: complete) and its data.
+
+    ``data`` has the shape of the JSON output; for a sweep CSV or NPZ it is the shape of :func:`sweep_data`'s
+    ``branches`` (per direction: status and columns), for a CSV of rows ``{"rows": [...]}``.
+    """
+
+    path: Path
+    provenance: dict | None
+    partial: str | None
+    data: dict
+
+
+def read_result(path: str | Path) -> StoredResult:
+    """Read a result file written by modelgen (.json, .csv, .npz); one-line errors for anything else."""
+    path = Path(path)
+    try:
+        if path.suffix == ".json":
+            data = json.loads(path.read_text())
+            if not isinstance(data, dict):
+                raise ValueError("not a JSON object")
+            return StoredResult(path, data.get("provenance"), data.get("partial"), data)
+        if path.suffix == ".csv":
+            return _read_csv(path)
+        if path.suffix == ".npz":
+            return _read_npz(path)
+    except FileNotFoundError:
+        raise ModelgenError(f"{path}: no such file") from None
+    except (OSError, ValueError, KeyError, UnicodeDecodeError) as exc:
+        raise ModelgenError(f"{path}: not a readable modelgen result ({exc})") from None
+    raise ModelgenError(f"{path}: unknown result format '{path.suffix}' (.json, .csv or .npz)")
+
+
+def _read_csv(path: Path) -> StoredResult:
+    text = path.read_text()
+    header: dict[str, str] = {}
+    body = []
+    for line in text.splitlines():
+        if line.startswith("# ") and ": " in line:
+            key, value = line[2:].split(": ", 1)
+            header[key] = value
+        elif not line.startswith("#"):
+            body.append(line)
+    provenance = json.loads(header["provenance"]) if "provenance" in header else None
+    rows = list(csv.DictReader(io.StringIO("\n".join(body))))
+    if "branches" not in header:
+        return StoredResult(path, provenance, header.get("partial"), {"rows": rows})
+    branches: dict[str, dict] = {d: {**status} for d, status in json.loads(header["branches"]).items()}
+    for row in rows:
+        columns = branches[row.pop("direction")]
+        for key, value in row.items():
+            columns.setdefault(key, []).append(float(value))
+    for columns in branches.values():
+        names = [k for k in columns if k.startswith("state_")]
+        states = [columns.pop(k) for k in names]
+        columns["state"] = [list(v) for v in zip(*states)]
+    return StoredResult(path, provenance, header.get("partial"), {"branches": branches, "state_names":
+                        [k[len("state_"):] for k in rows[0] if k.startswith("state_")] if rows else []})
+
+
+def _read_npz(path: Path) -> StoredResult:
+    with np.load(path, allow_pickle=False) as archive:
+        arrays = {key: archive[key] for key in archive.files}
+    provenance = json.loads(str(arrays.pop("provenance")))
+    partial = str(arrays.pop("partial")) or None
+    data: dict[str, Any] = {key: value.tolist() for key, value in arrays.items()}
+    if "branches" in arrays:
+        branches = {d: {**status} for d, status in json.loads(str(arrays["branches"])).items()}
+        for key, value in arrays.items():
+            direction, _, column = key.partition("_")
+            if direction in branches and column:
+                branches[direction][column] = value.tolist()
+        data = {"branches": branches, "state_names": arrays["state_names"].tolist()}
+    return StoredResult(path, provenance, partial, data)
 
 
 def _event_data(event, first: str | None) -> dict:
@@ -115,7 +280,7 @@ def _event_data(event, first: str | None) -> dict:
 
 
 def response_data(response) -> dict:
-    """JSON of a continuation branch: points, folds, other bifurcations."""
+    """JSON of a continuation branch: points, folds, other bifurcations (and how the branch ended)."""
     first = next(iter(response.points[0].coordinates)) if response.points else None
     branch = []
     for pt in response.points:

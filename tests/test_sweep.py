@@ -140,8 +140,9 @@ def test_cli_sweep_writes_files_and_jumps_key(capsys, tmp_path):
     differs = [f for f, a, b in zip(up["f_hz"], up["x_amplitude"], down["x_amplitude"][::-1]) if abs(a - b) > 0.1]
     (band,) = data["multivalued_bands"]["x"]
     assert differs and band[0] <= min(differs) and max(differs) <= band[1]
-    rows = out_csv.read_text().splitlines()
+    rows = [row for row in out_csv.read_text().splitlines() if not row.startswith("#")]
     assert rows[0].startswith("direction,f_hz") and len(rows) == 1 + 2 * 12
+    assert rows[0].endswith(",state_x,state_x_dot")
 
 
 @pytest.mark.parametrize("argv", [

@@ -56,31 +56,33 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
                        max_steps: int = 5000, direction: str = "up", stability: bool = True,
                        progress: Callable[[int, float], None] | None = None,
                        start: np.ndarray | None = None, compiled: bool = True,
-                       stability_method: str = "monodromy") -> FrequencyResponse:
+                       stability_method: str = "monodromy", resume: Branch | None = None) -> FrequencyResponse:
     """HB branch in the scaled excitation frequency from omega_min to omega_max (or back).
 
-    ``stability_method``: "monodromy" (variational equation along the orbit) or "hill".
+    ``stability_method``: "monodromy" (variational equation along the orbit) or "hill". ``resume``: the
+    solver branch of an interrupted run with the same arguments, continued from its last point.
     """
     if not (np.isfinite(omega_min) and np.isfinite(omega_max)) or omega_min <= 0 or omega_min >= omega_max:
         raise SolveError(f"need 0 < omega_min < omega_max, got {omega_min:g}, {omega_max:g}")
     hb = harmonic_balance(model, harmonics, samples, nu, compiled, stability_method)
     p = model.casadi.parameter_vector(omega_min)
     lam0 = omega_min if direction == "up" else omega_max
-    x0 = start if start is not None else starting_guess(model, hb, lam0, p)
     problem = HBProblem(hb, p)
     ds_max = ds_max if ds_max is not None else default_step(omega_min, omega_max)
     ds = min(ds if ds is not None else ds_max, ds_max)
     settings = Settings(lam_min=omega_min, lam_max=omega_max, ds=ds, ds_max=ds_max, max_steps=max_steps)
+    x0 = None if resume is not None else start if start is not None else starting_guess(model, hb, lam0, p)
     branch = continue_branch(problem, x0, lam0, settings, 1 if direction == "up" else -1,
-                             problem.multipliers if stability else None, progress)
+                             problem.multipliers if stability else None, progress, resume=resume)
     return _package(model, hb, branch, p, None)
 
 
 def parameter_response(model: Model, name: str, value_min: float, value_max: float, omega: float,
                        harmonics: int = 10, samples: int | None = None, nu: int = 1, ds: float = 0.03,
                        ds_max: float = 0.03, max_steps: int = 5000, stability: bool = True,
-                       progress=None, compiled: bool = True, stability_method: str = "monodromy") -> FrequencyResponse:
-    """HB branch in one named parameter at a fixed scaled excitation frequency."""
+                       progress=None, compiled: bool = True, stability_method: str = "monodromy",
+                       resume: Branch | None = None) -> FrequencyResponse:
+    """HB branch in one named parameter at a fixed scaled excitation frequency (``resume``: as above)."""
     names = model.casadi.parameter_names
     if name not in names[1:]:
         raise SolveError(f"'{name}' is not a numeric parameter of {model.name} (have {', '.join(names[1:])})")
@@ -90,14 +92,15 @@ def parameter_response(model: Model, name: str, value_min: float, value_max: flo
     hb = harmonic_balance(model, harmonics, samples, nu, compiled, stability_method)
     p = model.casadi.parameter_vector(omega, {name: value_min})
     scale = max(abs(value_min), abs(value_max))
-    # Start from the steady state of the model at value_min.
-    start_model = model.with_values({name: value_min})
-    x0 = starting_guess(start_model, harmonic_balance(start_model, harmonics, samples, nu, compiled), omega, p)
+    x0 = None
+    if resume is None:  # start from the steady state of the model at value_min
+        start_model = model.with_values({name: value_min})
+        x0 = starting_guess(start_model, harmonic_balance(start_model, harmonics, samples, nu, compiled), omega, p)
     problem = HBProblem(hb, p, index)
     settings = Settings(lam_min=value_min, lam_max=value_max, ds=min(ds, ds_max), ds_max=ds_max, max_steps=max_steps,
                         lam_scale=scale)
     branch = continue_branch(problem, x0, value_min, settings, 1, problem.multipliers if stability else None,
-                             progress)
+                             progress, resume=resume)
     return _package(model, hb, branch, p, index)
 
 

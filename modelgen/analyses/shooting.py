@@ -7,17 +7,19 @@ harmonic balance, so both print, plot and export the same way.
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
 from ..errors import SolveError
 from ..measures import coordinate_indices
+from ..memory import format_bytes
 from ..pipeline import Model
 from ..responses import FrequencyResponse, coordinate_extremes, package_branch
 from ..solvers.continuation import Branch, Settings, continue_branch, default_step
 from ..solvers.integrate import advance
-from ..solvers.shooting import Shooting, ShootingProblem, build_shooting, spread_over_segments
+from ..solvers.shooting import (Shooting, ShootingProblem, build_shooting, check_memory, memory_estimate,
+                                spread_over_segments)
 
 
 def shooting_for(model: Model, steps: int, segments: int, nu: int, events: bool = True) -> Shooting:
@@ -38,10 +40,30 @@ class _OrbitMeasures:
         return coordinate_extremes(Y[:-1], self.index, self.length)
 
 
-def _package(model: Model, shooting: Shooting, branch: Branch, p, measures: _OrbitMeasures) -> FrequencyResponse:
+def _package(model: Model, shooting: Shooting, branch: Branch, p, measures: _OrbitMeasures,
+             traced: Branch | None = None) -> FrequencyResponse:
     n = model.casadi.n_states
     return package_branch(model, branch, p, None, lambda x, omega, q: measures(x[:n], q, shooting.nu),
-                          0, shooting.steps_per_period, shooting.nu)
+                          0, shooting.steps_per_period, shooting.nu, traced)
+
+
+class _Tracer:
+    """Traces branches, each taken from an earlier run when it has it, keyed by (nu, start lam).
+
+    A stored branch that ended is used as it is, an interrupted one is continued (see ``continue_branch``); so
+    a resumed run retraces nothing and goes on where the interrupted one stopped, through the same switching
+    decisions.
+    """
+
+    def __init__(self, stored: Sequence[tuple[int, Branch]] = ()):
+        self.stored = {(nu, branch.points[0].lam): branch for nu, branch in stored}
+
+    def __call__(self, nu: int, problem, start: Callable[[], np.ndarray], lam0: float, settings: Settings,
+                 direction: int, monitor, progress, start_tangent=None) -> Branch:
+        previous = self.stored.get((nu, lam0))
+        x0 = start() if previous is None else None
+        return continue_branch(problem, x0, lam0, settings, direction, monitor, progress, start_tangent,
+                               resume=previous)
 
 
 def shooting_start(model: Model, omega: float, p: np.ndarray, steps: int, settle: int = 300) -> np.ndarray:
@@ -55,28 +77,32 @@ def shooting_response(model: Model, omega_min: float, omega_max: float, steps: i
                       nu: int = 1, ds: float | None = None, ds_max: float | None = None, max_steps: int = 5000,
                       direction: str = "up", switch: bool = True, max_switches: int = 4,
                       progress: Callable[[int, float], None] | None = None,
-                      events: bool = True) -> list[FrequencyResponse]:
+                      events: bool = True, resume: Sequence[tuple[int, Branch]] = ()) -> list[FrequencyResponse]:
     """The branch from one end of the range, then (``switch``) the period-doubled branches born on it.
 
     Returns the responses in the order they were traced: the first is the
     starting branch, each later one starts at a period doubling of an earlier one.
     ``events``: locate contact changes within the RK4 steps (fourth order across the backlash kinks).
+    ``resume``: (nu, solver branch) of the responses of an interrupted run with the same arguments.
+    An interrupted branch ends the tracing: the responses so far are returned, the last one interrupted.
     """
     if not (np.isfinite(omega_min) and np.isfinite(omega_max)) or omega_min <= 0 or omega_min >= omega_max:
         raise SolveError(f"need 0 < omega_min < omega_max, got {omega_min:g}, {omega_max:g}")
+    _check_switching_memory(model, steps, segments, nu, max_switches if switch else 0)
     ds_max = ds_max if ds_max is not None else default_step(omega_min, omega_max)
     settings = Settings(lam_min=omega_min, lam_max=omega_max, ds=min(ds or ds_max, ds_max), ds_max=ds_max,
                         max_steps=max_steps)
     shooting = shooting_for(model, steps, segments, nu, events)
     p = model.casadi.parameter_vector(omega_min)
     lam0 = omega_min if direction == "up" else omega_max
-    start = shooting_start(model, lam0, p, steps)
     problem = ShootingProblem(shooting, p)
-    x0 = spread_over_segments(shooting, start, lam0, p)
     measures = _OrbitMeasures(model, steps, events)
-    branch = continue_branch(problem, x0, lam0, settings, 1 if direction == "up" else -1, problem.multipliers,
-                             progress)
+    trace = _Tracer(resume)
+    branch = trace(nu, problem, lambda: spread_over_segments(shooting, shooting_start(model, lam0, p, steps), lam0, p),
+                   lam0, settings, 1 if direction == "up" else -1, problem.multipliers, progress)
     responses = [_package(model, shooting, branch, p, measures)]
+    if branch.status == "interrupted":
+        return responses
     queue = [(shooting, problem, branch)]
     reached: list[tuple[int, float]] = []  # (nu, lam) where a switched branch met its parent again
     traced: list[tuple[int, Branch]] = []
@@ -92,16 +118,30 @@ def shooting_response(model: Model, omega_min: float, omega_max: float, steps: i
                    for nu, branch_ in traced if nu == 2 * parent_shooting.nu):
                 continue
             others = tuple(e.point.lam for e in parent.events if e.kind == "period-doubling" and e is not event)
-            child = _switch(model, parent_shooting, parent_problem, event.point, settings, p, progress, others)
+            child = _switch(model, parent_shooting, parent_problem, event.point, settings, p, progress, others, trace)
             if child is None:
                 continue
-            child_shooting, child_problem, child_branch = child
+            child_shooting, child_problem, child_branch, raw = child
             traced.append((child_shooting.nu, child_branch))
-            responses.append(_package(model, child_shooting, child_branch, p, measures))
+            responses.append(_package(model, child_shooting, child_branch, p, measures, raw))
+            if child_branch.status == "interrupted":
+                return responses
             if child_branch.message.startswith("reached a branch-point"):
                 reached.append((child_shooting.nu, child_branch.points[-1].lam))
-            queue.append(child)
+            queue.append(child[:3])
     return responses
+
+
+def _check_switching_memory(model: Model, steps: int, segments: int, nu: int, doublings: int) -> None:
+    """Refuse up front what the deepest period-doubled branch (period 2^doublings nu T) cannot fit."""
+    n, n_out = model.casadi.n_states, len(model.casadi.outputs)
+    factor = 2**doublings
+    hint = ""
+    if doublings:
+        single = memory_estimate(n, n_out, steps, segments, nu)
+        hint = (f"with branch switching (down to period {factor * nu} T); --no-switch needs about "
+                f"{format_bytes(single)}")
+    check_memory(n, n_out, steps, segments * factor if segments > 1 else 1, nu * factor, hint)
 
 
 def _passes_near(branch: Branch, point, n: int, ds: float) -> bool:
@@ -111,11 +151,12 @@ def _passes_near(branch: Branch, point, n: int, ds: float) -> bool:
 
 
 def _switch(model, shooting: Shooting, problem: ShootingProblem, point, settings: Settings, p, progress,
-            other_doublings: tuple[float, ...] = ()):
+            other_doublings: tuple[float, ...] = (), trace: _Tracer | None = None):
     """Start the period-2 branch at a period doubling along the Floquet vector of the multiplier -1.
 
     It ends where it meets a period-1 branch again: a branch point of the doubled problem, which at another
-    period doubling of the parent (``other_doublings``) shows as a vertical tangent.
+    period doubling of the parent (``other_doublings``) shows as a vertical tangent. Returns the doubled
+    shooting, its problem, the branch without its start (the parent's orbit) and the branch as traced.
     """
     n = shooting.n_states
     monodromy = problem.monodromy(point.x, point.lam)
@@ -130,7 +171,7 @@ def _switch(model, shooting: Shooting, problem: ShootingProblem, point, settings
     q = np.array(p, dtype=float)
     q[0] = point.lam
     child_problem = ShootingProblem(doubled, p)
-    x0 = spread_over_segments(doubled, point.x[:n], point.lam, q)
+    x0 = spread_over_segments(doubled, point.x[:n], point.lam, q)  # also needed for the tangent
     # Tangent of the new branch: the Floquet vector carried along the segments, no change in lam.
     directions = [v]
     phases = doubled.start_phases()
@@ -143,9 +184,11 @@ def _switch(model, shooting: Shooting, problem: ShootingProblem, point, settings
     # converge far along the new branch, leaving its start near the bifurcation untraced.
     child_settings = replace(settings, ds=max(settings.ds / 20, settings.ds_min), stop_at=("branch-point",),
                              stop_at_lam=other_doublings)
-    branch = continue_branch(child_problem, x0, point.lam, child_settings, 1, child_problem.multipliers, progress,
-                             start_tangent=tangent)
-    if len(branch.points) < 3:
+    trace = trace or _Tracer()
+    raw = trace(doubled.nu, child_problem, lambda: x0, point.lam, child_settings, 1, child_problem.multipliers,
+                progress, tangent)
+    branch = raw
+    if len(branch.points) < 3 and branch.status != "interrupted":
         return None
     # The start is the period-1 orbit itself; drop it so the branch holds period-2 points only. The PD is a
     # pitchfork of the doubled problem whose tip turns in lam: that turn is the bifurcation, not a fold, and the
@@ -154,4 +197,4 @@ def _switch(model, shooting: Shooting, problem: ShootingProblem, point, settings
     leaves = next((i for i, pt in enumerate(branch.points) if abs(pt.lam - point.lam) > window), len(branch.points))
     events = tuple(e for e in branch.events if e.after_index > 0 and not (e.kind == "fold" and e.after_index < leaves))
     branch = Branch(branch.points[1:], events, branch.status, branch.message)
-    return doubled, child_problem, branch
+    return doubled, child_problem, branch, raw

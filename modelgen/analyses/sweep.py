@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -24,6 +24,12 @@ class SweepResult:
     omega_h: float
     length_scale: float
     jumps: tuple[Jump, ...]
+    state_names: tuple[str, ...] = ()
+
+    @property
+    def interrupted(self) -> str | None:
+        """Why a signal stopped this sweep (None: it was not stopped)."""
+        return next((b.interrupted for b in self.branches if b.interrupted), None)
 
     def branch(self, direction: str) -> SweepBranch:
         for b in self.branches:
@@ -85,8 +91,13 @@ def frequency_grid(fmin: float, fmax: float, df: float | None = None, n: int | N
 def sweep_frequencies(model: Model, f_hz: Sequence[float], direction: str = "both",
                       settings: IntegrationSettings = IntegrationSettings(), state=None,
                       progress: Callable[[int, int, float], None] | None = None,
-                      parallel: bool = True) -> SweepResult:
-    """Frequency response by sweeping up, down or both, carrying the state along."""
+                      parallel: bool = True, resume: Mapping[str, SweepBranch] | None = None) -> SweepResult:
+    """Frequency response by sweeping up, down or both, carrying the state along.
+
+    ``resume``: the branches of an interrupted sweep with the same arguments (see
+    :func:`modelgen.resume.sweep_branches`); an interrupted one goes on from its last finished frequency and
+    state, the others are kept as they are.
+    """
     if direction not in ("up", "down", "both"):
         raise SolveError(f"direction must be up, down or both, got '{direction}'")
     f_hz = np.asarray(f_hz, dtype=float)
@@ -100,10 +111,16 @@ def sweep_frequencies(model: Model, f_hz: Sequence[float], direction: str = "bot
         def scaled_progress(i, total, omega):
             progress(i, total, omega * omega_h / (2 * np.pi))
     s, r = settings.settle_periods, settings.record_periods
-    if direction == "both":
-        branches = sweep_both(maps, p, omegas, x0, s, r, scaled_progress, parallel=parallel)
+    directions = ("up", "down") if direction == "both" else (direction,)
+    resume = resume or {}
+    todo = [d for d in directions if d not in resume or resume[d].interrupted]
+    done = {d: resume[d].points for d in todo if d in resume}
+    if len(todo) == 2:
+        computed = dict(zip(directions, sweep_both(maps, p, omegas, x0, s, r, scaled_progress, parallel=parallel,
+                                                   done=done)))
     else:
-        branches = (sweep(maps, p, omegas, x0, s, r, direction, scaled_progress),)
+        computed = {d: sweep(maps, p, omegas, x0, s, r, d, scaled_progress, done=done.get(d, ())) for d in todo}
+    branches = tuple(computed[d] if d in computed else resume[d] for d in directions)
     index = coordinate_indices(model.casadi)
     result = SweepResult(model.name, settings, f_hz, tuple(branches), tuple(index), tuple(index.values()),
                          omega_h, length, ())
@@ -113,4 +130,4 @@ def sweep_frequencies(model: Model, f_hz: Sequence[float], direction: str = "bot
         for name in index:
             jumps += detect_jumps(branch.direction, columns["f_hz"], columns[f"{name}_amplitude"], name)
     return SweepResult(result.model, settings, f_hz, result.branches, result.coordinate_names,
-                       result.coordinate_index, omega_h, length, tuple(jumps))
+                       result.coordinate_index, omega_h, length, tuple(jumps), tuple(model.casadi.state_names))

@@ -32,6 +32,7 @@ from typing import Callable, Protocol
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from .. import interrupt
 from ..errors import SolveError
 
 
@@ -106,8 +107,11 @@ class Event:
 class Branch:
     points: tuple[Point, ...]
     events: tuple[Event, ...]
-    status: str  # "completed", "max-steps", "stalled", "newton-failed"
+    status: str  # "completed", "max-steps", "stalled", "newton-failed", "interrupted"
     message: str
+    # where a resumed run goes on: the step the driver would have tried next, the last point as it held it
+    next_ds: float | None = None
+    last_u: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def ok(self) -> bool:
@@ -269,10 +273,11 @@ def single_threaded_blas(function):
 
 
 @single_threaded_blas
-def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Settings,
+def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settings: Settings,
                     direction: int = 1, monitor: Callable | None = None,
                     progress: Callable[[int, float], None] | None = None,
-                    start_tangent: np.ndarray | None = None) -> Branch:
+                    start_tangent: np.ndarray | None = None, resume: Branch | None = None,
+                    stop: Callable[[], str | None] = interrupt.reason) -> Branch:
     """Trace a branch from (x0, lam0) toward increasing (direction=1) or decreasing lam.
 
     With ``start_tangent`` (x-part and lam-part, unscaled lam) the start is
@@ -280,24 +285,32 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
     direction: branch switching at a branch point, where the tangent is not
     unique. Never raises on a failure along the way: the branch so far is
     returned with ``status`` and a ``message`` saying where it stopped.
+
+    ``stop()`` is asked before every step; a reason ends the branch with status
+    "interrupted". ``resume`` (an interrupted branch of the same problem and
+    settings, exact to the bit) goes on from its last point, tangent and step
+    size, as the uninterrupted run would have (x0 and lam0 are then unused); a
+    branch that ended otherwise is returned as it is.
     """
+    if resume is not None and resume.status != "interrupted":
+        return resume
     c = _Corrector(problem, settings)
-    if start_tangent is None:
-        x, _ = c.newton_fixed_lam(np.asarray(x0, dtype=float), float(lam0))
-        u = c.scaled(x, lam0)
-        guess = np.zeros(len(u))
-        guess[-1] = direction
-        t = c.tangent(u, guess)
+    if resume is not None:
+        points = list(resume.points)
+        events = list(resume.events)
+        last = points[-1]
+        u = resume.last_u if resume.last_u is not None else c.scaled(last.x, last.lam)
+        t, ds = last.tangent, float(resume.next_ds or settings.ds)
     else:
-        u = c.scaled(np.asarray(x0, dtype=float), lam0)
-        t = np.array(start_tangent, dtype=float)
-        t[-1] /= settings.lam_scale
-        t /= np.linalg.norm(t)
-    points = [_point(c, u, t, 0, monitor)]
-    events: list[Event] = []
-    ds = settings.ds
+        points, events, (u, t), ds = [], [], _start(c, x0, lam0, settings, direction, start_tangent), settings.ds
+        points.append(_point(c, u, t, 0, monitor))
+    interrupt.keep()
     status, message = "max-steps", f"stopped after {settings.max_steps} steps"
-    for step in range(settings.max_steps):
+    for _ in range(len(points) - 1, settings.max_steps):
+        why = stop()
+        if why:
+            status, message = "interrupted", f"{why} after {len(points)} points, at lam = {points[-1].lam:.8g}"
+            break
         result = None
         chord = c.chord(u, t)
         while ds >= settings.ds_min:
@@ -341,7 +354,21 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
             break
         factor = np.clip(settings.target_iterations / max(iterations, 1), 0.5, 2.0)
         ds = float(np.clip(ds * factor, settings.ds_min, settings.ds_max))
-    return Branch(tuple(points), tuple(events), status, message)
+    return Branch(tuple(points), tuple(events), status, message, ds, u)
+
+
+def _start(c: _Corrector, x0, lam0: float, settings: Settings, direction: int, start_tangent) -> tuple:
+    """The first point (scaled) and its tangent: Newton at fixed lam0, or on the branch already."""
+    if start_tangent is None:
+        x, _ = c.newton_fixed_lam(np.asarray(x0, dtype=float), float(lam0))
+        u = c.scaled(x, lam0)
+        guess = np.zeros(len(u))
+        guess[-1] = direction
+        return u, c.tangent(u, guess)
+    u = c.scaled(np.asarray(x0, dtype=float), lam0)
+    t = np.array(start_tangent, dtype=float)
+    t[-1] /= settings.lam_scale
+    return u, t / np.linalg.norm(t)
 
 
 def _unique_kinds(events: list[Event]) -> list[Event]:

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import SolveError
+from ..memory import format_bytes, require
 from ..numeric.kernel import (BATCH_FWD, BATCH_JAC, BATCH_RHS, BATCH_RHS_MODE, BATCH_SWITCH,
                               BATCH_SWITCH_JAC, Kernel)
 from .stability import hill_exponents, multipliers_from_exponents
@@ -87,6 +88,54 @@ def check_discretisation(H: int, N: int, nu: int = 1) -> None:
         raise SolveError(f"the sub-harmonic order nu must be a positive integer, got {nu}")
 
 
+def memory_estimate(n_dof: int, H: int, N: int, n_switches: int = 0, stability: str = "monodromy") -> int:
+    """Bytes one continuation point of the harmonic balance holds at its peak.
+
+    An upper estimate: the measured peak (resident size above the interpreter's) is about 0.9 times it for
+    duffing at H = 200 and 600, and less for models whose sample Jacobians vary in few of their entries.
+    """
+    m = 2 * H + 1
+    n = n_dof * m
+    # uniform nodes on a smooth orbit, Gauss nodes on the pieces between contact changes otherwise
+    nodes = N if n_switches == 0 else int(2.5 * N) + 48 * n_switches
+    doubles = 8 * (n + 1) ** 2                      # D^2 (Kronecker), Jacobian, bordered matrix, inverse, LU copies
+    doubles += max(8 * m, 64) * (m + n_switches)    # the grid on which contact changes are bracketed
+    doubles += nodes * m * (4 + 4 * n_dof**2)       # bases and the projections of the varying Jacobian entries
+    doubles += nodes * 4 * n_dof**2                 # sample Jacobians
+    if stability == "hill":
+        doubles += 20 * n**2                        # the companion eigenproblem of size 2n, complex vectors
+    return 8 * doubles
+
+
+def check_memory(n_dof: int, H: int, N: int, n_switches: int = 0, stability: str = "monodromy") -> None:
+    """Refuse, before anything is allocated, a discretisation that cannot fit in the machine's memory."""
+    from ..memory import available_bytes
+
+    needed = memory_estimate(n_dof, H, N, n_switches, stability)
+    available = available_bytes()
+    if needed <= available:
+        return
+    if memory_estimate(n_dof, H, default_samples(H), n_switches, stability) <= available:
+        largest = _largest(lambda k: memory_estimate(n_dof, H, k, n_switches, stability) <= available, N)
+        hint = f"at most N = {largest} nodes fit with H = {H}"
+    else:
+        largest = _largest(lambda k: memory_estimate(n_dof, k, default_samples(k), n_switches, stability)
+                           <= available, H)
+        hint = f"at most H = {largest} fits (N = 4H + 2)" if largest else "not even H = 1 fits"
+    n = n_dof * (2 * H + 1)
+    require(needed, f"harmonic balance with H = {H}, N = {N} on {n_dof} coordinate(s) ({n} unknowns, "
+                    f"{format_bytes(8 * n * n)} per dense Jacobian)", hint)
+
+
+def _largest(fits, upper: int) -> int:
+    """The largest k in [0, upper) with fits(k), for a monotone fits (0 if none)."""
+    lo, hi = 0, int(upper)
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if fits(mid) else (lo, mid)
+    return lo
+
+
 def default_samples(harmonics: int) -> int:
     """N = 4H + 2: the quadrature is exact for integrand harmonics up to 4H + 1.
 
@@ -129,6 +178,7 @@ class HarmonicBalance:
         check_discretisation(self.harmonics, self.samples, self.nu)
         if self.stability not in STABILITY_METHODS:
             raise SolveError(f"stability must be one of {', '.join(STABILITY_METHODS)}, got '{self.stability}'")
+        check_memory(self.n_dof, self.harmonics, self.samples, self.model.n_switches, self.stability)
         H, N = self.harmonics, self.samples
         uniform = 2 * np.pi * np.arange(N) / N
         grid = 2 * np.pi * np.arange(self.root_grid) / self.root_grid

@@ -7,12 +7,15 @@ Knows states, parameters and outputs, not gear trains.
 from __future__ import annotations
 
 import multiprocessing
+import os
+import signal
 import sys
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
 
+from .. import interrupt
 from ..errors import SolveError
 from ..numeric.codegen import LoadedModel
 from .rk4 import IntegrationError, PeriodMaps, check_steps
@@ -100,61 +103,111 @@ class SweepPoint:
 
 @dataclass(frozen=True)
 class SweepBranch:
-    """One sweep direction; ``error`` holds the message if it stopped early (points kept)."""
+    """One sweep direction; ``error`` holds the message if it stopped early, ``interrupted`` the reason if a
+    signal stopped it (points kept in both cases)."""
 
     direction: str
     points: tuple[SweepPoint, ...]
     error: str | None = None
+    interrupted: str | None = None
 
 
 def sweep(maps: PeriodMaps, p, omegas: Sequence[float], x0, settle: int, periods: int,
-          direction: str = "up", progress: Callable[[int, int, float], None] | None = None) -> SweepBranch:
-    """Sweep the excitation frequency, each point starting from the previous final state."""
+          direction: str = "up", progress: Callable[[int, int, float], None] | None = None,
+          done: Sequence[SweepPoint] = (), stop: Callable[[], str | None] = interrupt.reason) -> SweepBranch:
+    """Sweep the excitation frequency, each point starting from the previous final state.
+
+    ``done``: the first points of this direction, finished before (a resumed sweep goes on from the last one's
+    final state). ``stop()`` is asked before every frequency; a reason ends the branch as interrupted.
+    """
     if periods < 1:
         raise SolveError("record periods must be at least 1")
     omegas = list(omegas) if direction == "up" else list(omegas)[::-1]
-    x = np.asarray(x0, dtype=float)
-    points = []
+    points = list(done)
+    x = np.asarray(points[-1].poincare[-1] if points else x0, dtype=float)
     p = np.array(p, dtype=float)
-    for i, omega in enumerate(omegas):
-        p[0] = omega
+    for i in range(len(points), len(omegas)):
+        why = stop()
+        if why:
+            return SweepBranch(direction, tuple(points), interrupted=why)
+        p[0] = omegas[i]
         try:
             point = SweepPoint.measure(maps, x, p, settle, periods)
         except IntegrationError as exc:
             return SweepBranch(direction, tuple(points), str(exc))
         points.append(point)
+        interrupt.keep()
         x = point.poincare[-1]
         if progress is not None:
-            progress(i + 1, len(omegas), float(omega))
+            progress(i + 1, len(omegas), float(omegas[i]))
     return SweepBranch(direction, tuple(points))
 
 
-_FORKED: dict = {}
+def _sweep_child(connection, stop_event, parent: int, job: dict) -> None:
+    """The down sweep in the forked process: stops between frequencies when the parent asks (or is gone)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group; the parent decides
 
+    def stop() -> str | None:
+        return "stopped by the parent process" if stop_event.is_set() or os.getppid() != parent else None
 
-def _sweep_worker(direction: str):
-    job = _FORKED["job"]
-    return sweep(job["maps"], job["p"], job["omegas"], job["x0"], job["settle"], job["periods"], direction)
+    try:
+        result = sweep(**job, stop=stop)
+    except Exception as exc:  # the parent reports it as this branch's error
+        result = SweepBranch(job["direction"], (), f"{type(exc).__name__}: {exc}")
+    try:
+        connection.send(result)
+    except (BrokenPipeError, OSError):
+        pass  # the parent is gone
+    connection.close()
 
 
 def sweep_both(maps: PeriodMaps, p, omegas, x0, settle: int, periods: int,
                progress: Callable[[int, int, float], None] | None = None,
-               parallel: bool = True) -> tuple[SweepBranch, SweepBranch]:
-    """Up and down sweeps; the down sweep runs in a second process where fork is available."""
+               parallel: bool = True, done: dict[str, Sequence[SweepPoint]] | None = None,
+               stop: Callable[[], str | None] = interrupt.reason) -> tuple[SweepBranch, SweepBranch]:
+    """Up and down sweeps; the down sweep runs in a second process where fork is available.
+
+    When ``stop()`` gives a reason both directions end after their current frequency, with their points.
+    """
+    done = done or {}
+    jobs = {d: dict(maps=maps, p=np.array(p, dtype=float), omegas=list(omegas), x0=np.asarray(x0), settle=settle,
+                    periods=periods, direction=d, done=tuple(done.get(d, ()))) for d in ("up", "down")}
     can_fork = parallel and sys.platform != "win32" and "fork" in multiprocessing.get_all_start_methods()
     if not can_fork:
-        return (sweep(maps, p, omegas, x0, settle, periods, "up", progress),
-                sweep(maps, p, omegas, x0, settle, periods, "down"))
-    _FORKED["job"] = dict(maps=maps, p=np.array(p, dtype=float), omegas=list(omegas), x0=np.asarray(x0),
-                          settle=settle, periods=periods)
+        return sweep(**jobs["up"], progress=progress, stop=stop), sweep(**jobs["down"], stop=stop)
     context = multiprocessing.get_context("fork")
+    receiver, sender = context.Pipe(duplex=False)
+    stop_event = context.Event()
+    child = context.Process(target=_sweep_child, args=(sender, stop_event, os.getpid(), jobs["down"]), daemon=True)
+    child.start()
+    sender.close()
     try:
-        with context.Pool(1) as pool:
-            down = pool.apply_async(_sweep_worker, ("down",))
-            up = sweep(maps, p, omegas, x0, settle, periods, "up", progress)
-            return up, down.get()
+        up = sweep(**jobs["up"], progress=progress, stop=stop)
+        down = _receive(receiver, child, stop_event, stop)
     finally:
-        _FORKED.clear()
+        stop_event.set()
+        child.join(timeout=10)
+        if child.is_alive():
+            child.terminate()
+            child.join()
+    why = stop()
+    if why and down.interrupted:  # the child stopped because this process was asked to
+        down = SweepBranch(down.direction, down.points, down.error, why)
+    return up, down
+
+
+def _receive(receiver, child, stop_event, stop: Callable[[], str | None]) -> SweepBranch:
+    """The down branch from the child, passing a stop request on while waiting for it."""
+    while not receiver.poll(0.05):
+        if stop():
+            stop_event.set()
+        if not child.is_alive() and not receiver.poll(0):
+            return SweepBranch("down", (), f"the down sweep's process ended unexpectedly (exit code {child.exitcode})")
+    try:
+        return receiver.recv()
+    except EOFError:
+        child.join(timeout=10)
+        return SweepBranch("down", (), f"the down sweep's process ended unexpectedly (exit code {child.exitcode})")
 
 
 def integrate_adaptive(loaded: LoadedModel, p, x0, t_end: float, t_eval=None, rtol: float = 1e-11,

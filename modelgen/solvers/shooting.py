@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SolveError
+from ..memory import format_bytes, require
 from ..numeric.kernel import Kernel
 from .rk4 import IntegrationError, check_steps
 
@@ -96,9 +97,28 @@ def check_shooting(steps_per_period: int, segments: int, nu: int) -> None:
         raise SolveError(f"{segments} segments must divide the {steps_per_period * nu} RK4 steps of the orbit")
 
 
+def memory_estimate(n_states: int, n_outputs: int, steps_per_period: int, segments: int, nu: int) -> int:
+    """Bytes one continuation point of shooting holds at its peak, with the recorded orbit it is measured on."""
+    n = segments * n_states
+    doubles = 8 * (n + 1) ** 2 + 2 * n_states**2                      # Jacobian, bordered matrix, inverse, LU
+    doubles += (steps_per_period * nu + 1) * (n_states + n_outputs + 1)  # the orbit recorded for its measures
+    return 8 * doubles
+
+
+def check_memory(n_states: int, n_outputs: int, steps_per_period: int, segments: int, nu: int,
+                 hint: str = "") -> None:
+    """Refuse, before anything is allocated, a shooting problem that cannot fit in the machine's memory."""
+    needed = memory_estimate(n_states, n_outputs, steps_per_period, segments, nu)
+    n = segments * n_states
+    require(needed, f"shooting with {segments} segment(s) of {steps_per_period * nu // segments} RK4 steps "
+                    f"({n} unknowns, {format_bytes(8 * n * n)} per dense Jacobian, an orbit of "
+                    f"{steps_per_period * nu} steps)", hint)
+
+
 def build_shooting(kernel: Kernel, steps_per_period: int = 200, segments: int = 1, nu: int = 1,
                    events: bool = True) -> Shooting:
     check_shooting(steps_per_period, segments, nu)
+    check_memory(kernel.n, kernel.n_outputs, steps_per_period, segments, nu)
     return Shooting(kernel, int(steps_per_period), int(segments), int(nu), bool(events))
 
 

@@ -1,0 +1,165 @@
+"""``modelgen rerun FILE``: run the command that made a result again and say whether it reproduces.
+
+The command comes from the file's provenance. It is run as a new process, in
+the directory it was first run in (if that still exists), with its output
+sent to a temporary file of the same kind (or captured from ``--json``) and
+without ``--plot`` or ``--resume`` (a resumed result is reproduced by the
+whole run). Then every value of the old result is compared with the new one.
+A partial result is compared with the beginning of the complete rerun: its
+lists as prefixes, summaries of the whole (jumps, bands, how a branch ended)
+left out. The provenance records are compared too, so a difference in the
+results can be traced to one in the versions, the compiler or the settings.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import ModelgenError
+from .provenance import differences
+from .results import read_result
+
+DROPPED = {"--plot": True, "--resume": True, "--overlay-sweep": True}  # option -> takes a value
+NOT_RESULTS = {"provenance", "partial", "out", "plot", "continuation"}
+SUMMARIES = {"jumps", "multivalued_bands", "multivalued_bands_hz", "status", "message", "points", "interrupted"}
+
+
+@dataclass
+class Comparison:
+    rtol: float
+    atol: float
+    prefix: bool  # the old result is partial: lists are compared as prefixes, summaries left out
+    compared: int = 0
+    largest: float = 0.0
+    differing: list[str] = field(default_factory=list)
+
+    def values(self, old: Any, new: Any, path: str) -> None:
+        if isinstance(old, dict):
+            if not isinstance(new, dict):
+                self.differing.append(f"{path}: {type(old).__name__} -> {type(new).__name__}")
+                return
+            for key, value in old.items():
+                if key in NOT_RESULTS or (self.prefix and key in SUMMARIES):
+                    continue
+                if key not in new:
+                    self.differing.append(f"{path}{key}: missing in the rerun")
+                    continue
+                self.values(value, new[key], f"{path}{key}.")
+        elif isinstance(old, list):
+            if not isinstance(new, list):
+                self.differing.append(f"{path.rstrip('.')}: list -> {type(new).__name__}")
+                return
+            if len(old) > len(new) or (not self.prefix and len(old) != len(new)):
+                self.differing.append(f"{path.rstrip('.')}: {len(old)} entries -> {len(new)}")
+                return
+            for i, (a, b) in enumerate(zip(old, new)):
+                self.values(a, b, f"{path.rstrip('.')}[{i}].")
+        else:
+            self._leaf(old, new, path.rstrip("."))
+
+    def _leaf(self, old: Any, new: Any, path: str) -> None:
+        self.compared += 1
+        a, b = _number(old), _number(new)
+        if a is not None and b is not None:
+            if (math.isnan(a) and math.isnan(b)) or a == b:
+                return
+            difference = abs(a - b)
+            scale = max(abs(a), abs(b))
+            if scale > 0 and math.isfinite(difference):
+                self.largest = max(self.largest, difference / scale)
+            if not difference <= self.rtol * scale + self.atol:
+                self.differing.append(f"{path}: {old!r} -> {new!r}")
+        elif old != new:
+            self.differing.append(f"{path}: {old!r} -> {new!r}")
+
+
+def _number(value: Any) -> float | None:
+    if isinstance(value, bool) or value is None:
+        return None
+    if isinstance(value, (int, float)):
+        return float(value)
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return None
+    return None
+
+
+@dataclass(frozen=True)
+class RerunReport:
+    reproduces: bool
+    lines: tuple[str, ...]
+
+
+def _command(argv: list[str], suffix: str, directory: Path) -> tuple[list[str], Path | None]:
+    """The recorded arguments with the output sent to ``directory`` and plots and resumption dropped."""
+    result, out = [], None
+    tokens = iter(argv)
+    for token in tokens:
+        name, has_value, value = token.partition("=")
+        if name in DROPPED:
+            if not has_value:
+                next(tokens, None)
+            continue
+        if name == "--out":
+            if not has_value:
+                next(tokens, None)
+            out = directory / f"rerun{suffix}"
+            result += ["--out", str(out)]
+            continue
+        result.append(token)
+    if out is None and "--json" not in result:
+        result.append("--json")
+    return result, out
+
+
+def rerun(path: str | Path, rtol: float = 1e-9, atol: float = 1e-12) -> RerunReport:
+    """Re-run the command that made ``path`` and compare the results (see the module docstring)."""
+    stored = read_result(path)
+    provenance = stored.provenance
+    if not isinstance(provenance, dict) or not provenance.get("command"):
+        raise ModelgenError(f"{path}: has no provenance with a command line (not written by this modelgen)")
+    argv = list(provenance["command"][1:])
+    cwd = provenance.get("cwd") if os.path.isdir(provenance.get("cwd") or "") else os.getcwd()
+    with tempfile.TemporaryDirectory(prefix="modelgen-rerun-") as tmp:
+        command, out = _command(argv, Path(path).suffix, Path(tmp))
+        run = subprocess.run([sys.executable, "-m", "modelgen", *command], cwd=cwd, capture_output=True, text=True)
+        if run.returncode != 0 and not (out is not None and out.exists()):
+            last = (run.stderr.strip().splitlines() or ["(no message)"])[-1]
+            raise ModelgenError(f"the rerun of {path} failed (exit status {run.returncode}): {last}")
+        if out is not None:
+            new = read_result(out)
+            new_data, new_provenance = new.data, new.provenance
+        else:
+            try:
+                new_data = json.loads(run.stdout)
+            except ValueError:
+                raise ModelgenError(f"the rerun of {path} printed no JSON result") from None
+            new_provenance = new_data.get("provenance")
+    comparison = Comparison(rtol, atol, prefix=stored.partial is not None)
+    comparison.values(stored.data, new_data, "")
+    changed = differences(provenance, new_provenance or {})
+    lines = [f"rerun of {path}: modelgen {' '.join(argv)}" + (f" (in {cwd})" if cwd != os.getcwd() else "")]
+    lines.append("provenance: " + ("unchanged (versions, model, equations, parameters, settings, compiler)"
+                                   if not changed else "changed: " + "; ".join(changed)))
+    if stored.partial:
+        lines.append(f"the file is partial ({stored.partial}): its values are compared with the first ones "
+                     "of the complete rerun")
+    if comparison.differing:
+        shown = "; ".join(comparison.differing[:5])
+        more = f" (and {len(comparison.differing) - 5} more)" if len(comparison.differing) > 5 else ""
+        lines.append(f"does NOT reproduce: {len(comparison.differing)} of {comparison.compared} values differ "
+                     f"beyond rtol {rtol:g}, atol {atol:g}: {shown}{more}")
+    else:
+        lines.append(f"reproduces: {comparison.compared} values agree within rtol {rtol:g}, atol {atol:g} "
+                     f"(largest relative difference {comparison.largest:.3g})")
+    return RerunReport(not comparison.differing and comparison.compared > 0, tuple(lines))

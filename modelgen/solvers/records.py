@@ -1,0 +1,64 @@
+"""Continuation branches as JSON records, exact to the bit, so that an interrupted continuation can resume.
+
+Python's JSON writes every float by its shortest round-trip representation
+(and NaN, Infinity as tokens it reads back), so a branch read from its record
+is the branch that was written: the driver goes on from it exactly as the
+uninterrupted run would have.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..errors import ModelgenError
+from .continuation import Branch, Event, Point
+
+
+def _floats(values) -> list[float]:
+    return [float(v) for v in np.asarray(values, dtype=float).ravel()]
+
+
+def point_record(point: Point) -> dict[str, Any]:
+    multipliers = None if point.multipliers is None else [[float(m.real), float(m.imag)] for m in point.multipliers]
+    return {"x": _floats(point.x), "lam": float(point.lam), "tangent": _floats(point.tangent),
+            "iterations": int(point.iterations), "multipliers": multipliers,
+            "bordered": [float(point.bordered[0]), float(point.bordered[1])]}
+
+
+def point_from_record(data: dict) -> Point:
+    multipliers = data["multipliers"]
+    if multipliers is not None:
+        multipliers = np.array([complex(re, im) for re, im in multipliers])
+    return Point(np.array(data["x"], dtype=float), float(data["lam"]), np.array(data["tangent"], dtype=float),
+                 int(data["iterations"]), multipliers, (float(data["bordered"][0]), float(data["bordered"][1])))
+
+
+def branch_record(branch: Branch) -> dict[str, Any]:
+    """Everything the driver needs to go on: points with tangents and multipliers, events, the next step."""
+    return {
+        "status": branch.status, "message": branch.message, "next_ds": branch.next_ds,
+        "last_u": None if branch.last_u is None else _floats(branch.last_u),
+        "points": [point_record(p) for p in branch.points],
+        "events": [{"kind": e.kind, "after_index": e.after_index, "located": e.located,
+                    "bracket": None if e.bracket is None else [float(b) for b in e.bracket],
+                    "point": point_record(e.point)} for e in branch.events],
+    }
+
+
+def branch_from_record(data: dict) -> Branch:
+    """The branch of a record; a record that is not one ends in a one-line error."""
+    try:
+        points = tuple(point_from_record(p) for p in data["points"])
+        events = tuple(Event(e["kind"], point_from_record(e["point"]), int(e["after_index"]), bool(e["located"]),
+                             None if e["bracket"] is None else (float(e["bracket"][0]), float(e["bracket"][1])))
+                       for e in data["events"])
+        last_u = None if data["last_u"] is None else np.array(data["last_u"], dtype=float)
+        next_ds = None if data["next_ds"] is None else float(data["next_ds"])
+        branch = Branch(points, events, str(data["status"]), str(data["message"]), next_ds, last_u)
+    except (KeyError, TypeError, ValueError, IndexError) as exc:
+        raise ModelgenError(f"not a continuation record ({type(exc).__name__}: {exc})") from None
+    if not points:
+        raise ModelgenError("the continuation record has no points")
+    return branch
