@@ -51,9 +51,9 @@ def sweep_branches(stored: StoredResult, model: Model, f_hz: Sequence[float],
     branches = stored.data.get("branches")
     if not isinstance(branches, dict):
         raise ModelgenError(f"cannot resume from {stored.path}: it holds no sweep")
-    index = coordinate_indices(model.casadi)
-    length = model.scales()[1]
-    n_outputs = len(model.casadi.outputs)
+    keys = ["f_hz", "omega", *(f"{name}_{kind}" for name in coordinate_indices(model.casadi)
+                                for kind in ("max", "min", "mean", "rms", "amplitude"))]
+    unknown = np.full(len(model.casadi.outputs), np.nan)
     grid = np.asarray(f_hz, dtype=float)
     result = {}
     for direction, columns in branches.items():
@@ -64,19 +64,15 @@ def sweep_branches(stored: StoredResult, model: Model, f_hz: Sequence[float],
         try:
             f = np.asarray(columns.get("f_hz", []), dtype=float)
             states = np.asarray(columns.get("state", []), dtype=float).reshape(len(f), model.casadi.n_states)
-            # the outputs that are not coordinates are not stored: NaN, and nothing reads them
-            stats = {kind: np.full((len(f), n_outputs), np.nan) for kind in ("max", "min", "mean", "rms")}
-            for name, i in index.items():
-                for kind in stats:
-                    stats[kind][:, i] = np.asarray(columns.get(f"{name}_{kind}", []), dtype=float) * length
-        except (KeyError, TypeError, ValueError) as exc:
+            rows = [{key: float(columns[key][k]) for key in keys} for k in range(len(f))]
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
             raise ModelgenError(f"cannot resume from {stored.path}: its {direction} sweep is incomplete "
                                 f"({type(exc).__name__}: {exc})") from None
         if len(f) > len(order) or not np.allclose(f, order[:len(f)], rtol=1e-9, atol=0):
             raise ModelgenError(f"cannot resume from {stored.path}: its {direction} frequencies are not the "
                                 "first ones of this command's grid")
-        points = tuple(SweepPoint(model.omega_from_hz(order[k]), stats["max"][k], stats["min"][k],
-                                  stats["mean"][k], stats["rms"][k], states[k][None, :]) for k in range(len(f)))
+        points = tuple(SweepPoint(model.omega_from_hz(order[k]), unknown, unknown, unknown, unknown,
+                                  states[k][None, :], rows[k]) for k in range(len(f)))
         result[direction] = SweepBranch(direction, points, columns.get("error"), columns.get("interrupted"))
     return result
 

@@ -133,15 +133,14 @@ def shooting_response(model: Model, omega_min: float, omega_max: float, steps: i
 
 
 def _check_switching_memory(model: Model, steps: int, segments: int, nu: int, doublings: int) -> None:
-    """Refuse up front what the deepest period-doubled branch (period 2^doublings nu T) cannot fit."""
+    """Refuse up front what the branch, or the deepest period-doubled one (period 2^doublings nu T), cannot fit."""
     n, n_out = model.casadi.n_states, len(model.casadi.outputs)
-    factor = 2**doublings
-    hint = ""
+    check_memory(n, n_out, steps, segments, nu)
     if doublings:
-        single = memory_estimate(n, n_out, steps, segments, nu)
-        hint = (f"with branch switching (down to period {factor * nu} T); --no-switch needs about "
-                f"{format_bytes(single)}")
-    check_memory(n, n_out, steps, segments * factor if segments > 1 else 1, nu * factor, hint)
+        factor = 2**doublings
+        hint = (f"that is branch switching down to period {factor * nu} T; --no-switch needs about "
+                f"{format_bytes(memory_estimate(n, n_out, steps, segments, nu))}")
+        check_memory(n, n_out, steps, segments * factor if segments > 1 else 1, nu * factor, hint)
 
 
 def _passes_near(branch: Branch, point, n: int, ds: float) -> bool:

@@ -56,7 +56,10 @@ class SweepResult:
         return np.array(branch.points[int(np.argmin(np.abs(f - f_hz)))].poincare[-1])
 
     def table(self, branch: SweepBranch) -> dict[str, np.ndarray]:
-        """Columns per frequency of one branch: f_hz, then max/min/mean/rms/amplitude per coordinate (/L)."""
+        """Columns per frequency of one branch: f_hz, then max/min/mean/rms/amplitude per coordinate (/L).
+
+        Points read back from a file (a resumed sweep) give their columns as the file stored them.
+        """
         omega = np.array([pt.omega for pt in branch.points])
         columns = {"f_hz": omega * self.omega_h / (2 * np.pi), "omega": omega}
         for name, i in zip(self.coordinate_names, self.coordinate_index):
@@ -67,6 +70,10 @@ class SweepResult:
             columns[f"{name}_mean"] = np.array([pt.output_mean[i] for pt in branch.points]) / self.length_scale
             columns[f"{name}_rms"] = np.array([pt.output_rms[i] for pt in branch.points]) / self.length_scale
             columns[f"{name}_amplitude"] = (mx - mn) / 2
+        for k, pt in enumerate(branch.points):
+            if pt.stored is not None:
+                for key, values in columns.items():
+                    values[k] = pt.stored[key]
         return columns
 
 

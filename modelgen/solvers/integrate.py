@@ -11,7 +11,7 @@ import os
 import signal
 import sys
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -79,7 +79,11 @@ def record(maps: PeriodMaps, x0, p, settle: int, periods: int) -> Trajectory:
 
 @dataclass(frozen=True)
 class SweepPoint:
-    """Summary of the recorded motion at one frequency: per-output extremes and RMS."""
+    """Summary of the recorded motion at one frequency: per-output extremes and RMS.
+
+    ``stored``: the summary columns as a result file holds them, for a finished point read back to resume a
+    sweep (its statistics are then NaN: only the columns and the final state were kept).
+    """
 
     omega: float
     output_max: np.ndarray
@@ -87,6 +91,7 @@ class SweepPoint:
     output_mean: np.ndarray
     output_rms: np.ndarray
     poincare: np.ndarray = field(repr=False)
+    stored: Mapping[str, float] | None = field(default=None, repr=False, compare=False)
 
     @classmethod
     def of(cls, trajectory: Trajectory) -> "SweepPoint":
