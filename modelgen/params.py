@@ -174,12 +174,22 @@ class ParameterTable:
         return self._by_name
 
     def resolve(self, overrides: Mapping[str, Value] | None = None) -> ParameterValues:
-        """Validate user overrides and return the resolved values."""
+        """Validate user overrides (and what inherits from them) and return the resolved values.
+
+        Real defaults must be finite: a topology file's numbers are defaults, and NaN or infinity there must
+        end in a one-line error as on the command line (their ranges are the topology's to check).
+        """
         explicit = {name: self[name].parse(raw) for name, raw in (overrides or {}).items()}
         values = ParameterValues(self, MappingProxyType(explicit))
         for parameter in self.parameters:
-            if parameter.inherits is not None and parameter.name not in explicit:
+            if parameter.name in explicit:
+                continue
+            if parameter.inherits is not None:
                 parameter.parse(values[parameter.name])
+            elif parameter.kind == "real" and isinstance(parameter.default, (int, float)) \
+                    and not math.isfinite(parameter.default):
+                raise ParameterError(f"{parameter.description} ('{parameter.name}') must be a finite number, "
+                                     f"got {parameter.default}")
         return values
 
 
