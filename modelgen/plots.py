@@ -10,14 +10,18 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .atomic import atomic_file  # noqa: E402
 from .measures import coordinate_indices, mesh_indices  # noqa: E402
 
 
 def _save(fig, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=130, bbox_inches="tight")
-    plt.close(fig)
+    try:
+        with atomic_file(path) as handle:
+            fig.savefig(handle, dpi=130, bbox_inches="tight", format=path.suffix.lstrip(".") or None)
+    finally:
+        plt.close(fig)
     return path
 
 

@@ -2,15 +2,15 @@
 
 References: the sizes of the arrays the harmonic balance and shooting build
 (a dense Jacobian of n unknowns is 8 n^2 bytes), the peak resident size of a
-real harmonic-balance run, and the largest size that fits found by the refusal
+real harmonic-balance run (traced allocations), and the largest size that fits found by the refusal
 itself checked from both sides.
 """
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
+import tracemalloc
 from pathlib import Path
 
 import pytest
@@ -42,23 +42,27 @@ def test_estimates_hold_the_dense_jacobians():
 
 
 def test_the_hb_estimate_bounds_a_measured_peak():
-    """duffing at H = 400: the peak resident size above the interpreter's stays below the estimate."""
-    script = f"""
-import resource
-from modelgen.pipeline import load_model
-from modelgen.analyses.hb import frequency_response
-model = load_model("duffing", {{"gamma": 0.1}})
-model.kernel()
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-frequency_response(model, 0.8, 0.9, harmonics=400, max_steps=2)
-print(base, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
-"""
-    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=REPO, timeout=300,
-                         env=dict(os.environ, PYTHONPATH=str(REPO)))
-    assert run.returncode == 0, run.stderr
-    base, peak = (int(v) * 1024 for v in run.stdout.split())  # kB on Linux
-    estimate = hb.memory_estimate(1, 400, hb.default_samples(400), 0)
-    assert 0.3 * estimate < peak - base < estimate, (peak - base, estimate)
+    """duffing at H = 400: the peak of the arrays allocated during a continuation stays below the estimate."""
+    from modelgen.analyses.hb import frequency_response
+    from modelgen.pipeline import load_model
+
+    model = load_model("duffing", {"gamma": 0.1})
+    model.kernel()
+    tracemalloc.start()  # NumPy reports its array buffers to tracemalloc
+    try:
+        frequency_response(model, 0.8, 0.9, harmonics=400, max_steps=2)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    estimate = hb.memory_estimate(1, 400, hb.default_samples(400), 0, varying=hb.varying_entries(model.casadi))
+    assert 0.5 * estimate < peak < estimate, (peak, estimate)
+
+
+def test_varying_entries_are_the_ones_that_depend_on_time_or_state(seed_case_1, duffing):
+    # duffing: only d(x'')/dx (the cubic term); the seed model: the two meshes' k(t) f(u) and contact terms,
+    # not the shafts' and axial springs' constants nor the viscous damping
+    assert hb.varying_entries(duffing.casadi) == 1
+    assert 0 < hb.varying_entries(seed_case_1.casadi) < 2 * 5**2
 
 
 def test_hb_refusal_names_the_largest_h_that_fits(monkeypatch):

@@ -88,39 +88,56 @@ def check_discretisation(H: int, N: int, nu: int = 1) -> None:
         raise SolveError(f"the sub-harmonic order nu must be a positive integer, got {nu}")
 
 
-def memory_estimate(n_dof: int, H: int, N: int, n_switches: int = 0, stability: str = "monodromy") -> int:
+def memory_estimate(n_dof: int, H: int, N: int, n_switches: int = 0, stability: str = "monodromy",
+                    varying: int | None = None) -> int:
     """Bytes one continuation point of the harmonic balance holds at its peak.
 
-    An upper estimate: the measured peak (resident size above the interpreter's) is about 0.9 times it for
-    duffing at H = 200 and 600, and less for models whose sample Jacobians vary in few of their entries.
+    ``varying``: the entries of the sample Jacobians' acceleration rows that change along an orbit (see
+    :func:`varying_entries`; default all 2 n_dof^2). An upper estimate (it adds phases whose arrays are not all
+    alive at once): the peak of the arrays allocated in a continuation, traced by tracemalloc, is 0.9 of it
+    for duffing at H = 200 and 400, and 0.4 to 0.5 for the seed model at H = 20 to 80.
     """
     m = 2 * H + 1
     n = n_dof * m
+    varying = 2 * n_dof**2 if varying is None else varying
     # uniform nodes on a smooth orbit, Gauss nodes on the pieces between contact changes otherwise
     nodes = N if n_switches == 0 else int(2.5 * N) + 48 * n_switches
     doubles = 8 * (n + 1) ** 2                      # D^2 (Kronecker), Jacobian, bordered matrix, inverse, LU copies
     doubles += max(8 * m, 64) * (m + n_switches)    # the grid on which contact changes are bracketed
-    doubles += nodes * m * (4 + 4 * n_dof**2)       # bases and the projections of the varying Jacobian entries
+    doubles += nodes * m * (4 + 3 * varying)        # bases, and the projections of the varying entries
     doubles += nodes * 4 * n_dof**2                 # sample Jacobians
     if stability == "hill":
         doubles += 20 * n**2                        # the companion eigenproblem of size 2n, complex vectors
     return 8 * doubles
 
 
-def check_memory(n_dof: int, H: int, N: int, n_switches: int = 0, stability: str = "monodromy") -> None:
+def varying_entries(model) -> int:
+    """Entries of the acceleration rows of a model's state Jacobian that depend on time or the state."""
+    import casadi as ca
+
+    t, x = ca.SX.sym("t"), ca.SX.sym("x", model.n_states)
+    J = model.function("jac_x")(t, x, ca.SX.sym("p", len(model.parameter_names)))[model.n_dof:, :]
+    pattern = ca.DM(ca.jacobian(ca.vec(J), ca.vertcat(t, x)).sparsity(), 1).full()
+    return int(np.count_nonzero(pattern.any(axis=1)))
+
+
+def check_memory(n_dof: int, H: int, N: int, n_switches: int = 0, stability: str = "monodromy",
+                 varying: int | None = None) -> None:
     """Refuse, before anything is allocated, a discretisation that cannot fit in the machine's memory."""
     from ..memory import available_bytes
 
-    needed = memory_estimate(n_dof, H, N, n_switches, stability)
+    def estimate(h: int, nodes: int) -> int:
+        return memory_estimate(n_dof, h, nodes, n_switches, stability, varying)
+
+    needed = estimate(H, N)
     available = available_bytes()
     if needed <= available:
         return
-    if memory_estimate(n_dof, H, default_samples(H), n_switches, stability) <= available:
-        largest = _largest(lambda k: memory_estimate(n_dof, H, k, n_switches, stability) <= available, N)
+    if estimate(H, default_samples(H)) <= available:
+        largest = _largest(lambda k: estimate(H, k) <= available, N)
         hint = f"at most N = {largest} nodes fit with H = {H}"
     else:
-        largest = _largest(lambda k: memory_estimate(n_dof, k, default_samples(k), n_switches, stability)
-                           <= available, H)
+        largest = _largest(lambda k: estimate(k, default_samples(k)) <= available, H)
         hint = f"at most H = {largest} fits (N = 4H + 2)" if largest else "not even H = 1 fits"
     n = n_dof * (2 * H + 1)
     require(needed, f"harmonic balance with H = {H}, N = {N} on {n_dof} coordinate(s) ({n} unknowns, "
@@ -178,7 +195,8 @@ class HarmonicBalance:
         check_discretisation(self.harmonics, self.samples, self.nu)
         if self.stability not in STABILITY_METHODS:
             raise SolveError(f"stability must be one of {', '.join(STABILITY_METHODS)}, got '{self.stability}'")
-        check_memory(self.n_dof, self.harmonics, self.samples, self.model.n_switches, self.stability)
+        check_memory(self.n_dof, self.harmonics, self.samples, self.model.n_switches, self.stability,
+                     varying_entries(self.model))
         H, N = self.harmonics, self.samples
         uniform = 2 * np.pi * np.arange(N) / N
         grid = 2 * np.pi * np.arange(self.root_grid) / self.root_grid
