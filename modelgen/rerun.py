@@ -27,7 +27,7 @@ from .errors import ModelgenError
 from .provenance import differences
 from .results import read_result
 
-DROPPED = {"--plot": True, "--resume": True, "--overlay-sweep": True}  # option -> takes a value
+DROPPED = ("--plot", "--resume", "--overlay-sweep")  # options that take a value
 NOT_RESULTS = {"provenance", "partial", "out", "plot", "continuation"}
 SUMMARIES = {"jumps", "multivalued_bands", "multivalued_bands_hz", "status", "message", "points", "interrupted"}
 
@@ -101,25 +101,22 @@ class RerunReport:
 
 
 def _command(argv: list[str], suffix: str, directory: Path) -> tuple[list[str], Path | None]:
-    """The recorded arguments with the output sent to ``directory`` and plots and resumption dropped."""
-    result, out = [], None
+    """The recorded arguments with plots and resumption dropped and the result sent to a file in ``directory``
+    (or to stdout with --json, for a JSON file that was printed rather than written by --out or --resume)."""
+    result, written = [], suffix != ".json"
     tokens = iter(argv)
     for token in tokens:
-        name, has_value, value = token.partition("=")
-        if name in DROPPED:
+        name, has_value, _ = token.partition("=")
+        if name in DROPPED or name == "--out":
+            written = written or name in ("--out", "--resume")
             if not has_value:
                 next(tokens, None)
-            continue
-        if name == "--out":
-            if not has_value:
-                next(tokens, None)
-            out = directory / f"rerun{suffix}"
-            result += ["--out", str(out)]
             continue
         result.append(token)
-    if out is None and "--json" not in result:
-        result.append("--json")
-    return result, out
+    if written:
+        out = directory / f"rerun{suffix}"
+        return [*result, "--out", str(out)], out
+    return (result if "--json" in result else [*result, "--json"]), None
 
 
 def rerun(path: str | Path, rtol: float = 1e-9, atol: float = 1e-12) -> RerunReport:

@@ -18,6 +18,14 @@ SWEEP = ["sweep", "duffing", "--fmin", "0.1", "--fmax", "0.3", "--n", "6", "--se
          "--record-periods", "2", "--steps-per-period", "40"]
 
 
+@pytest.fixture
+def sweep_csv(tmp_path, capsys):
+    path = tmp_path / "sweep.csv"
+    assert main([*SWEEP, "--out", str(path)]) == 0
+    capsys.readouterr()
+    return path
+
+
 def _rerun(capsys, path) -> tuple[int, list[str]]:
     code = main(["rerun", str(path)])
     captured = capsys.readouterr()
@@ -87,3 +95,13 @@ def test_a_file_without_provenance_is_refused_in_one_line(tmp_path, capsys):
     assert main(["rerun", str(out)]) == 2
     err = capsys.readouterr().err
     assert err.startswith("modelgen: error:") and "no provenance" in err and err.count("\n") == 1
+
+
+def test_a_resumed_result_is_rerun_into_the_same_kind_of_file(sweep_csv, capsys):
+    # the recorded command is '... --resume FILE' (no --out): the rerun must write a CSV too, not compare
+    # the full-precision --json output with the CSV's ten digits
+    assert main([*SWEEP, "--resume", str(sweep_csv)]) == 0
+    capsys.readouterr()
+    code, lines = _rerun(capsys, sweep_csv)
+    assert code == 0 and lines[0].endswith(f"--resume {sweep_csv}")
+    assert "largest relative difference 0" in lines[-1], lines
