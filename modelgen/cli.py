@@ -131,6 +131,37 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fixed-steps", action="store_true",
                    help="cross the contact changes with fixed steps (default: steps restarted at each one)")
 
+    p = sub.add_parser("boundary", help="fold and period-doubling curves in (frequency, parameter): where the jumps are")
+    _add_model_options(p)
+    p.add_argument("--param", required=True, metavar="NAME", help="the second parameter (kappa, zeta, T1, ...)")
+    p.add_argument("--pmin", type=float, required=True)
+    p.add_argument("--pmax", type=float, required=True)
+    p.add_argument("--fmin", type=float, metavar="HZ", help="range of the starting frequency response")
+    p.add_argument("--fmax", type=float, metavar="HZ")
+    p.add_argument("--omega-min", type=float, help="lower end in rad per model time unit")
+    p.add_argument("--omega-max", type=float, help="upper end in rad per model time unit")
+    p.add_argument("--method", choices=("hb", "shoot"), default="hb", help="discretisation of the fold curves")
+    p.add_argument("--harmonics", type=int, default=10, help="harmonics H for --method hb (default 10)")
+    p.add_argument("--steps-per-period", type=int, default=200, help="RK4 steps per period for shooting")
+    p.add_argument("--max-steps", type=int, default=2000, help="continuation steps per curve direction")
+    p.add_argument("--plot", metavar="FILE.png")
+
+    p = sub.add_parser("map", help="parameter map on Dask: bands, folds, dynamic factors over a grid of parameters")
+    _add_model_options(p)
+    p.add_argument("--grid", action="append", required=True, metavar="NAME=START:STOP:COUNT",
+                   help="a grid axis (once or twice); NAME=V1,V2,... also works")
+    p.add_argument("--fmin", type=float, required=True, metavar="HZ")
+    p.add_argument("--fmax", type=float, required=True, metavar="HZ")
+    p.add_argument("--method", choices=("hb", "shoot", "sweep"), default="hb", help="per grid point (default hb)")
+    p.add_argument("--harmonics", type=int, default=10)
+    p.add_argument("--steps-per-period", type=int, default=200)
+    p.add_argument("--df", type=float, default=5.0, metavar="HZ", help="sweep step for --method sweep")
+    p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler, e.g. tcp://host:8786")
+    p.add_argument("--out", metavar="FILE.nc", help="write the map as NetCDF (an xarray Dataset)")
+    p.add_argument("--csv", metavar="FILE.csv", help="write the map as a flat CSV")
+    p.add_argument("--plot", metavar="FILE.png")
+
     p = sub.add_parser("loadshare", help="dynamic factors and load share of every mesh, cases I and II")
     _add_model_options(p)
     p.add_argument("--fm", default="550,1155", help="comma-separated mesh frequencies in Hz (default 550,1155)")
@@ -571,11 +602,114 @@ def cmd_hb(args) -> int:
     return 0
 
 
+def cmd_boundary(args) -> int:
+    from .analyses.boundary import boundary
+    from .results import boundary_data
+    from .solvers.hb import check_discretisation, default_samples
+    from .solvers.shooting import check_shooting
+
+    _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
+    check_discretisation(args.harmonics, default_samples(max(args.harmonics, 1)))
+    check_shooting(args.steps_per_period, 1, 1)
+    model = _model(args)
+    quiet, progress = _progress_printer(args)
+    _announce_build(model, quiet)
+    lo, hi = _omega_range(args, model)
+    result = boundary(model, args.param, args.pmin, args.pmax, lo, hi, args.method, args.harmonics,
+                      args.steps_per_period, args.max_steps, progress=progress)
+    if not quiet:
+        sys.stderr.write("\n")
+    data = boundary_data(result)
+    if args.plot:
+        from .plots import plot_boundary
+
+        data["plot"] = str(plot_boundary(result, args.plot))
+    name = result.parameter
+    method = (f"harmonic balance H = {args.harmonics}" if args.method == "hb" else
+              f"shooting, {args.steps_per_period} RK4 steps per period")
+    lines = [f"model {result.model}: boundary in (frequency, {name}) over {name} {result.value_min:g} to "
+             f"{result.value_max:g}, from {name} = {result.start_value:g} ({method}; period doublings by shooting)"]
+    if not result.curves:
+        lines.append(f"no folds or period doublings at {name} = {result.start_value:g} in the frequency range")
+    for number, curve in enumerate(result.curves, 1):
+        q = [pt.value for pt in curve.points]
+        f = [pt.f_hz for pt in curve.points]
+        lines.append(f"{curve.kind} curve {number} (from {curve.start_hz:.4f} Hz): {len(curve.points)} points, "
+                     f"{name} {min(q):.6g}-{max(q):.6g}, {min(f):.2f}-{max(f):.2f} Hz; {curve.status}")
+        for turn in curve.turns:
+            meaning = ("two fold curves meet: the multi-valued band is born or dies here" if turn.kind == "cusp"
+                       else "tip of the parametric-resonance tongue")
+            note = "" if turn.located else " (NOT LOCATED, approximate)"
+            lines.append(f"  {turn.kind} at {turn.f_hz:.4f} Hz, {name} = {turn.value:.6g}: {meaning}{note}")
+    shown = data["bands"][:: max(1, (len(data["bands"]) - 1) // 8)]
+    for entry in shown + ([data["bands"][-1]] if shown[-1] is not data["bands"][-1] else []):
+        bands = ", ".join(f"{lo:.2f}-{hi:.2f}" for lo, hi in entry["multivalued_hz"]) or "none"
+        doubling = ", ".join(f"{lo:.2f}-{hi:.2f}" for lo, hi in entry["period_doubling_hz"])
+        lines.append(f"  {name} = {entry['value']:.6g}: multi-valued {bands}"
+                     + (f"; period-doubled {doubling}" if doubling else ""))
+    if "plot" in data:
+        lines.append(f"wrote {data['plot']}")
+    _emit(args, data, "\n".join(lines))
+    failed = [c for c in result.curves if c.status in ("stalled", "newton-failed")]
+    if failed:
+        print(f"modelgen: error: a {failed[0].kind} curve could not be continued ({failed[0].message}); "
+              "what was traced is kept", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_map(args) -> int:
+    from .analyses.maps import MapSettings, parameter_map, parse_grid
+    from .progress import ProgressBar
+
+    _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
+    _check_output(args.out, (".nc",), "--out")
+    _check_output(args.csv, (".csv",), "--csv")
+    axes = [parse_grid(text) for text in args.grid]
+    settings = MapSettings(args.fmin, args.fmax, args.method, args.harmonics, args.steps_per_period, args.df)
+    progress = ProgressBar("map", enabled=None if not args.json else False,
+                           describe=lambda value: "grid points done")
+    result = parameter_map(args.model, axes, settings, parse_assignments(args.assignments), args.parameter_file,
+                           args.workers, args.scheduler, progress=progress)
+    data = {"model": result.model, "method": settings.method, "workers": result.workers, "seconds": result.seconds,
+            "axes": {a.name: list(a.values) for a in axes},
+            "points": [{**{a.name: a.values[i] for a, i in zip(axes, r["index"])},
+                        **{k: v for k, v in r.items() if k != "index"}} for r in result.records]}
+    if args.out:
+        data["out"] = str(result.write_netcdf(args.out))
+    if args.csv:
+        data["csv"] = str(result.write_csv(args.csv))
+    if args.plot:
+        from .plots import plot_map
+
+        data["plot"] = str(plot_map(result, args.plot))
+    names = " x ".join(f"{a.name} ({len(a.values)})" for a in axes)
+    lines = [f"model {result.model}: map over {names}, {len(result.records)} tasks by {settings.method} on "
+             f"{result.workers} worker(s), {result.seconds:.1f} s"]
+    for point in data["points"]:
+        where = ", ".join(f"{a.name} = {point[a.name]:.6g}" for a in axes)
+        if point["status"] != "ok":
+            lines.append(f"  {where}: FAILED: {point['error']}")
+            continue
+        bands = ", ".join(f"{lo:.1f}-{hi:.1f}" for lo, hi in point["bands_hz"]) or "none"
+        factors = ", ".join(f"{m} {v:.3g}" for m, v in point["dynamic_factor"].items())
+        lines.append(f"  {where}: multi-valued {bands}; dynamic factor {factors}")
+    for key in ("out", "csv", "plot"):
+        if key in data:
+            lines.append(f"wrote {data[key]}")
+    _emit(args, data, "\n".join(lines))
+    if result.failed:
+        print(f"modelgen: error: {len(result.failed)} of {len(result.records)} tasks failed (listed above); "
+              "the others are kept", file=sys.stderr)
+        return 1
+    return 0
+
+
 COMMANDS = {
     "models": cmd_models, "params": cmd_params, "derive": cmd_derive, "modes": cmd_modes,
     "static": cmd_static, "codegen": cmd_codegen, "report": cmd_report,
     "simulate": cmd_simulate, "sweep": cmd_sweep, "loadshare": cmd_loadshare, "hb": cmd_hb,
-    "shoot": cmd_shoot,
+    "shoot": cmd_shoot, "boundary": cmd_boundary, "map": cmd_map,
 }
 
 

@@ -210,3 +210,94 @@ def plot_response(response, path: str | Path, coordinates: list[str] | None = No
     axes[-1, 0].set_xlabel("mesh frequency [Hz]" if parameter is None else parameter)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def plot_boundary(result, path: str | Path) -> Path:
+    """The (frequency, parameter) plane: fold curves with the multi-valued region shaded, period-doubling curves
+    with their region hatched, cusps and tongue tips marked."""
+    fig, ax = plt.subplots(figsize=(9, 5.5))
+    grid = result.grid(201)
+    for kind, style in (("fold", dict(color="tab:blue", alpha=0.25)),
+                        ("period-doubling", dict(facecolor="none", edgecolor="tab:purple", hatch="//", lw=0))):
+        bands = [result.bands_at(q, kind) for q in grid]
+        for k in range(max((len(b) for b in bands), default=0)):
+            lo = np.array([b[k][0] if len(b) > k else np.nan for b in bands])
+            hi = np.array([b[k][1] if len(b) > k else np.nan for b in bands])
+            label = ("multi-valued (jumps)" if kind == "fold" else "period-doubled (parametric resonance)") \
+                if k == 0 else None
+            ax.fill_betweenx(grid, lo, hi, where=np.isfinite(lo) & np.isfinite(hi), label=label, **style)
+    labelled = set()
+    for curve in result.curves:
+        style = dict(color="tab:blue", lw=1.6) if curve.kind == "fold" else dict(color="tab:purple", lw=1.4, ls="--")
+        label = None if curve.kind in labelled else f"{curve.kind} curve"
+        labelled.add(curve.kind)
+        ax.plot([pt.f_hz for pt in curve.points], [pt.value for pt in curve.points], label=label, **style)
+    for turns, marker, label in ((result.cusps, "o", "cusp"), (result.tongue_tips, "s", "tongue tip")):
+        if turns:
+            ax.plot([t.f_hz for t in turns], [t.value for t in turns], marker, color="k", mfc="none", ms=8,
+                    label=label)
+    ax.axhline(result.start_value, color="0.5", lw=0.8, ls=":", label=f"start, {result.parameter} = "
+                                                                       f"{result.start_value:g}")
+    ax.set_ylim(result.value_min, result.value_max)
+    ax.set_xlabel("mesh frequency [Hz]")
+    ax.set_ylabel(result.parameter)
+    ax.set_title(f"{result.model}: where the jumps live ({'harmonic balance' if result.method == 'hb' else 'shooting'})")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_map(result, path: str | Path) -> Path:
+    """One grid axis: the multi-valued bands and the folds against the parameter, and the dynamic factors;
+    two axes: maps of the multi-valued width and of the largest dynamic factor."""
+    ds = result.dataset()
+    axes = result.axes
+    if len(axes) == 1:
+        name = axes[0].name
+        q = np.array(axes[0].values)
+        fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.8), gridspec_kw={"width_ratios": [2, 1]})
+        step = np.min(np.diff(q)) if len(q) > 1 else 1.0
+        for k in range(ds.sizes.get("band", 0)):
+            lo, hi = ds["band_lo_hz"].values[:, k], ds["band_hi_hz"].values[:, k]
+            for qi, a, b in zip(q, lo, hi):
+                if np.isfinite(a):
+                    left.add_patch(plt.Rectangle((a, qi - 0.4 * step), b - a, 0.8 * step, color="tab:blue",
+                                                 alpha=0.35, lw=0))
+        for k in range(ds.sizes.get("fold", 0)):
+            left.plot(ds["fold_hz"].values[:, k], q, "o", color="k", mfc="none", ms=4, label="fold" if k == 0 else None)
+        for k in range(ds.sizes.get("period_doubling", 0)):
+            left.plot(ds["period_doubling_hz"].values[:, k], q, "s", color="tab:purple", ms=3,
+                      label="period doubling" if k == 0 else None)
+        failed = [qi for qi, st in zip(q, ds["status"].values) if st != "ok"]
+        if failed:
+            left.plot([result.settings.f_min] * len(failed), failed, "x", color="tab:red", label="failed task")
+        left.set_xlim(result.settings.f_min, result.settings.f_max)
+        left.set_ylim(q.min() - step, q.max() + step)
+        left.set_xlabel("mesh frequency [Hz]")
+        left.set_ylabel(name)
+        left.set_title(f"{result.model}: multi-valued bands ({result.settings.method}, shaded)", fontsize=10)
+        left.grid(alpha=0.3)
+        if left.get_legend_handles_labels()[0]:
+            left.legend(fontsize=8)
+        for mesh in ds["mesh"].values:
+            right.plot(q, ds["dynamic_factor"].sel(mesh=mesh).values, "o-", ms=3, label=f"mesh {mesh}")
+        right.set_xlabel(name)
+        right.set_ylabel("largest dynamic factor")
+        right.grid(alpha=0.3)
+        if len(ds["mesh"]):
+            right.legend(fontsize=8)
+    else:
+        (a, b) = axes
+        fig, panels = plt.subplots(1, 2, figsize=(12, 4.8))
+        width = ds["multivalued_width_hz"].values
+        factor = ds["dynamic_factor"].max("mesh").values if ds.sizes.get("mesh") else np.full(width.shape, np.nan)
+        for ax, values, title in ((panels[0], width, "multi-valued width [Hz]"),
+                                  (panels[1], factor, "largest dynamic factor")):
+            image = ax.pcolormesh(np.array(b.values), np.array(a.values), values, shading="nearest", cmap="viridis")
+            fig.colorbar(image, ax=ax, label=title)
+            ax.set_xlabel(b.name)
+            ax.set_ylabel(a.name)
+            ax.set_title(f"{result.model}: {title}", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)

@@ -7,10 +7,13 @@ import time
 
 
 class ProgressBar:
-    def __init__(self, label: str, enabled: bool | None = None, stream=None):
+    """``bar(done, total, value)``; ``describe(value)`` says what the value is (default: a frequency in Hz)."""
+
+    def __init__(self, label: str, enabled: bool | None = None, stream=None, describe=None):
         self.stream = stream or sys.stderr
         self.enabled = self.stream.isatty() if enabled is None else enabled
         self.label = label
+        self.describe = describe or (lambda value: f"at {value:.1f} Hz")
         self.start = time.perf_counter()
 
     def __call__(self, done: int, total: int, value: float) -> None:
@@ -21,7 +24,7 @@ class ProgressBar:
         elapsed = time.perf_counter() - self.start
         eta = elapsed / done * (total - done) if done else 0.0
         self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (width - filled)}] {done}/{total} "
-                          f"at {value:.1f} Hz, {elapsed:.0f} s elapsed, ~{eta:.0f} s left ")
+                          f"{self.describe(value)}, {elapsed:.0f} s elapsed, ~{eta:.0f} s left ")
         if done == total:
             self.stream.write("\n")
         self.stream.flush()

@@ -15,11 +15,14 @@ from typing import Callable
 import numpy as np
 
 from .errors import SolveError
-from .measures import Band, multivalued_bands
+from .measures import Band, contact_regime, coordinate_indices, mesh_indices, multivalued_bands
+from .numeric.casadi_model import CasadiModel
 from .pipeline import Model
 from .solvers.continuation import Branch
 
-Measures = Callable[[np.ndarray, float, np.ndarray], dict[str, dict[str, float]]]
+Coordinates = dict[str, dict[str, float]]
+Meshes = dict[str, dict[str, float | str]]
+Measures = Callable[[np.ndarray, float, np.ndarray], tuple[Coordinates, Meshes]]
 
 
 @dataclass(frozen=True)
@@ -31,6 +34,7 @@ class ResponsePoint:
     stable: bool | None
     max_multiplier: float | None
     x: np.ndarray = field(repr=False)
+    meshes: dict[str, dict[str, float | str]] = field(default_factory=dict, repr=False)  # force maximum, regime
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,7 @@ class ResponseEvent:
     max_multiplier: float | None
     located: bool = True                          # False: the location failed, the event lies in ``bracket``
     bracket: tuple[float, float] | None = None    # the continuation parameter at the ends of its step (Hz or value)
+    x: np.ndarray | None = field(default=None, repr=False)  # the solver's unknowns at the event
 
 
 @dataclass(frozen=True)
@@ -86,12 +91,26 @@ def coordinate_extremes(outputs: np.ndarray, index: dict[str, int], length: floa
     return result
 
 
+class OrbitMeasures:
+    """What a response records of one orbit from samples of the model outputs along it: the extremes of every
+    named coordinate (/ L) and, per mesh, the largest elastic force [N] and the contact regime."""
+
+    def __init__(self, model: CasadiModel, length: float):
+        self.index, self.meshes, self.length = coordinate_indices(model), mesh_indices(model), length
+
+    def __call__(self, outputs: np.ndarray) -> tuple[Coordinates, Meshes]:
+        meshes = {name: {"force_max_n": float(outputs[:, i_force].max()),
+                         "regime": contact_regime(outputs[:, i_u], float(outputs[0, i_w]))}
+                  for name, i_u, i_force, i_w in self.meshes}
+        return coordinate_extremes(outputs, self.index, self.length), meshes
+
+
 def package_branch(model: Model, branch: Branch, p: np.ndarray, index: int | None, measures: Measures,
                    harmonics: int, samples: int, nu: int) -> FrequencyResponse:
     """A solver branch as a frequency response: frequencies in Hz, coordinates measured along each orbit.
 
     ``index`` is the parameter-vector index of the continuation parameter (None: the frequency);
-    ``measures(x, omega, p)`` gives the coordinate extremes of the orbit with unknowns x.
+    ``measures(x, omega, p)`` gives the coordinate extremes and mesh measures of the orbit with unknowns x.
     """
     omega_h, length = model.scales()
 
@@ -106,8 +125,9 @@ def package_branch(model: Model, branch: Branch, p: np.ndarray, index: int | Non
     points = []
     for pt in branch.points:
         omega, q = args(pt.lam)
-        points.append(ResponsePoint(omega, model.hz_from_omega(omega), parameter(pt.lam), measures(pt.x, omega, q),
-                                    pt.stable, pt.max_multiplier, pt.x))
+        coordinates, meshes = measures(pt.x, omega, q)
+        points.append(ResponsePoint(omega, model.hz_from_omega(omega), parameter(pt.lam), coordinates,
+                                    pt.stable, pt.max_multiplier, pt.x, meshes))
     def in_units(lam: float) -> float:
         return model.hz_from_omega(lam) if index is None else float(lam)
 
@@ -116,7 +136,8 @@ def package_branch(model: Model, branch: Branch, p: np.ndarray, index: int | Non
         omega, q = args(ev.point.lam)
         bracket = tuple(sorted(in_units(v) for v in ev.bracket)) if ev.bracket is not None else None
         events.append(ResponseEvent(ev.kind, omega, model.hz_from_omega(omega), parameter(ev.point.lam),
-                                    measures(ev.point.x, omega, q), ev.point.max_multiplier, ev.located, bracket))
+                                    measures(ev.point.x, omega, q)[0], ev.point.max_multiplier, ev.located, bracket,
+                                    ev.point.x))
     return FrequencyResponse(
         model=model.name, harmonics=harmonics, samples=samples, nu=nu,
         parameter=None if index is None else model.casadi.parameter_names[index],

@@ -123,7 +123,7 @@ def response_data(response) -> dict:
                  "amplitudes": {k: v["amplitude"] for k, v in pt.coordinates.items()},
                  "max": {k: v["max"] for k, v in pt.coordinates.items()},
                  "min": {k: v["min"] for k, v in pt.coordinates.items()},
-                 "stable": pt.stable, "max_multiplier": pt.max_multiplier}
+                 "stable": pt.stable, "max_multiplier": pt.max_multiplier, "meshes": pt.meshes}
         if pt.parameter is not None:
             entry["parameter_value"] = pt.parameter
         branch.append(entry)
@@ -140,4 +140,30 @@ def response_data(response) -> dict:
         "folds": [_event_data(e, first) for e in response.folds],
         "multivalued_bands_hz": [list(b) for b in response.multivalued_bands()] if response.parameter is None else None,
         "bifurcations": [_event_data(e, first) for e in response.bifurcations],
+    }
+
+
+def boundary_data(result, grid: int = 41) -> dict:
+    """JSON of a boundary: the curves (points with f_hz and the parameter value), cusps, bands per value."""
+    name = result.parameter
+    curves = []
+    for curve in result.curves:
+        curves.append({
+            "type": curve.kind, "method": curve.method, "start_hz": curve.start_hz, "status": curve.status,
+            "message": curve.message,
+            "points": [{"f_hz": pt.f_hz, "omega": pt.omega, name: pt.value} for pt in curve.points],
+            "turning_points": [{"type": t.kind, "f_hz": t.f_hz, name: t.value, "located": t.located}
+                               for t in curve.turns],
+        })
+    bands = [{"value": float(q), "multivalued_hz": [list(b) for b in result.bands_at(q)],
+              "period_doubling_hz": [list(b) for b in result.bands_at(q, "period-doubling")]}
+             for q in result.grid(grid)]
+    return {
+        "model": result.model, "parameter": name, "range": [result.value_min, result.value_max],
+        "start_value": result.start_value, "method": result.method, "omega_h": result.omega_h,
+        "curves": curves,
+        "cusps": [{"f_hz": t.f_hz, name: t.value, "located": t.located} for t in result.cusps],
+        "tongue_tips": [{"f_hz": t.f_hz, name: t.value, "located": t.located} for t in result.tongue_tips],
+        "bands": bands,
+        "start_response": response_data(result.start),
     }

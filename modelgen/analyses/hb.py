@@ -7,9 +7,8 @@ from typing import Callable
 import numpy as np
 
 from ..errors import SolveError
-from ..measures import coordinate_indices
 from ..pipeline import Model
-from ..responses import FrequencyResponse, coordinate_extremes, package_branch
+from ..responses import FrequencyResponse, OrbitMeasures, package_branch
 from ..solvers.continuation import Branch, Settings, continue_branch, default_step
 from ..solvers.hb import HarmonicBalance, HBProblem, build_harmonic_balance, from_time_series
 from ..numeric.kernel import BATCH_OUTPUTS
@@ -22,14 +21,12 @@ class _Measures:
     def __init__(self, model: Model, hb: HarmonicBalance, samples: int = 128):
         self.model, self.hb = model, hb
         self.theta = 2 * np.pi * np.arange(samples) / samples
-        self.index = coordinate_indices(model.casadi)
-        self.length = model.scales()[1]
+        self.orbit = OrbitMeasures(model.casadi, model.scales()[1])
 
-    def __call__(self, x, omega, p) -> dict[str, dict[str, float]]:
+    def __call__(self, x, omega, p):
         states = self.hb.states_at(x, omega, self.theta)
         times = self.theta / (omega / self.hb.nu)
-        Y = self.hb.kernel.batch(BATCH_OUTPUTS, times, states, p)
-        return coordinate_extremes(Y, self.index, self.length)
+        return self.orbit(self.hb.kernel.batch(BATCH_OUTPUTS, times, states, p))
 
 
 def starting_guess(model: Model, hb: HarmonicBalance, omega: float, p: np.ndarray, settle: int = 400,

@@ -12,9 +12,8 @@ from typing import Callable
 import numpy as np
 
 from ..errors import SolveError
-from ..measures import coordinate_indices
 from ..pipeline import Model
-from ..responses import FrequencyResponse, coordinate_extremes, package_branch
+from ..responses import FrequencyResponse, OrbitMeasures, package_branch
 from ..solvers.continuation import Branch, Settings, continue_branch, default_step
 from ..solvers.integrate import advance
 from ..solvers.shooting import Shooting, ShootingProblem, build_shooting, spread_over_segments
@@ -30,12 +29,11 @@ class _OrbitMeasures:
 
     def __init__(self, model: Model, steps: int, events: bool = True):
         self.maps = model.period_maps(steps, events=events)
-        self.index = coordinate_indices(model.casadi)
-        self.length = model.scales()[1]
+        self.orbit = OrbitMeasures(model.casadi, model.scales()[1])
 
-    def __call__(self, x0, p, nu: int) -> dict[str, dict[str, float]]:
+    def __call__(self, x0, p, nu: int):
         _, _, Y = self.maps.trajectory(x0, p, periods=nu)
-        return coordinate_extremes(Y[:-1], self.index, self.length)
+        return self.orbit(Y[:-1])
 
 
 def _package(model: Model, shooting: Shooting, branch: Branch, p, measures: _OrbitMeasures) -> FrequencyResponse:

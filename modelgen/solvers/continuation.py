@@ -326,6 +326,8 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
         new_events = _unique_kinds([_known_branch_point(e, settings) for e in new_events])
         events += new_events
         points.append(new_point)
+        if hasattr(problem, "accept"):  # a problem with its own state along the branch (bordering vectors)
+            problem.accept(new_point.x, new_point.lam)
         u, t = u_new, t_new
         if progress is not None:
             progress(len(points), new_point.lam)

@@ -301,6 +301,11 @@ class HarmonicBalance:
 
     def jacobians(self, X, omega: float, p, parameter: int | None = None):
         """R, dR/dX and dR/dlam with lam = Omega (``parameter`` None) or p[parameter]."""
+        R, JX, (Jl,) = self.jacobian_columns(X, omega, p, (parameter,))
+        return R, JX, Jl
+
+    def jacobian_columns(self, X, omega: float, p, parameters) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        """R, dR/dX and dR/dlam for each lam in ``parameters`` (None: Omega, an int: that entry of p), one pass."""
         C, w, quad, E, ED, states, tau, P = self._nodes(X, omega, p)
         n = self.n_dof
         p = self._p(omega, p)
@@ -308,19 +313,25 @@ class HarmonicBalance:
         R = (w**2 * (self._cache["D2"] @ C) - P @ g).T.ravel()
         J = self.kernel.batch(BATCH_JAC, tau, states, p)
         JX = -self._projected(J[:, n:, :n], J[:, n:, n:], P, E, ED, w) + w**2 * self._cache["KD2"]
-        dp = np.zeros(len(p))
-        if parameter is None:
-            dp[0] = 1.0
-            rate = np.hstack([np.zeros((len(tau), n)), ED @ C / self.nu])
-            f_l = self.kernel.batch(BATCH_FWD, tau, states, p, -tau / omega, rate, dp)[:, n:]
-            Jl = (2 * w / self.nu * (self._cache["D2"] @ C) - P @ f_l).T.ravel()
-        else:
-            dp[parameter] = 1.0
-            f_l = self.kernel.batch(BATCH_FWD, tau, states, p, np.zeros(len(tau)), np.zeros_like(states), dp)[:, n:]
-            Jl = (-(P @ f_l)).T.ravel()
+        columns = []
+        for parameter in parameters:
+            dp = np.zeros(len(p))
+            if parameter is None:
+                dp[0] = 1.0
+                rate = np.hstack([np.zeros((len(tau), n)), ED @ C / self.nu])
+                f_l = self.kernel.batch(BATCH_FWD, tau, states, p, -tau / omega, rate, dp)[:, n:]
+                Jl = (2 * w / self.nu * (self._cache["D2"] @ C) - P @ f_l).T.ravel()
+            else:
+                dp[parameter] = 1.0
+                f_l = self.kernel.batch(BATCH_FWD, tau, states, p, np.zeros(len(tau)), np.zeros_like(states),
+                                        dp)[:, n:]
+                Jl = (-(P @ f_l)).T.ravel()
+            if self.model.discontinuous and len(quad.crossings):
+                JX_b, Jl = self._boundary_terms(C, w, omega, p, quad, JX, Jl, parameter)
+            columns.append(Jl)
         if self.model.discontinuous and len(quad.crossings):
-            JX, Jl = self._boundary_terms(C, w, omega, p, quad, JX, Jl, parameter)
-        return R, JX, Jl
+            JX = JX_b
+        return R, JX, columns
 
     def _projected(self, gy, gv, P, E, ED, w) -> np.ndarray:
         """sum_j P_kj (gy_j,iq E_jl + w gv_j,iq (E D)_jl) as the (n m, n m) matrix with rows (i, k), columns (q, l).
@@ -488,3 +499,29 @@ class HBProblem:
     def multipliers(self, x, lam) -> np.ndarray:
         omega, p = self._args(lam)
         return self.hb.multipliers(x, omega, p)
+
+
+class HBTwoParameter:
+    """The HB residual as a function of (X, Omega, q) with q = p[index], for bifurcation curves."""
+
+    def __init__(self, hb: HarmonicBalance, p: np.ndarray, index: int):
+        self.hb, self.p, self.index = hb, np.array(p, dtype=float), int(index)
+        self.n = hb.n_unknowns
+
+    def _p(self, omega: float, q: float) -> np.ndarray:
+        p = self.p.copy()
+        p[0], p[self.index] = omega, q
+        return p
+
+    def residual(self, x, omega, q):
+        return self.hb.residual(x, omega, self._p(omega, q))
+
+    def full(self, x, omega, q):
+        R, J, (R_omega, R_q) = self.hb.jacobian_columns(x, omega, self._p(omega, q), (None, self.index))
+        return R, J, R_omega, R_q
+
+    def singular_matrix(self, J, kind):
+        if kind != "fold":
+            raise SolveError("period-doubling curves are traced by shooting (harmonic balance has no multiplier -1 "
+                             "in its Jacobian)")
+        return J

@@ -173,3 +173,39 @@ def spread_over_segments(shooting: Shooting, x0: np.ndarray, omega: float, p: np
     for k in range(shooting.segments - 1):
         states.append(shooting.segment(states[-1], phases[k], q)[0])
     return np.concatenate(states)
+
+
+class ShootingTwoParameter:
+    """The shooting residual as a function of (X, Omega, q) with q = p[index], for bifurcation curves."""
+
+    def __init__(self, shooting: Shooting, p: np.ndarray, index: int):
+        self.shooting, self.p, self.index = shooting, np.array(p, dtype=float), int(index)
+        self.n = shooting.n_unknowns
+        self._omega = ShootingProblem(shooting, self.p)
+        self._q = ShootingProblem(shooting, self.p, self.index)
+
+    def _set(self, omega: float, q: float) -> None:
+        for problem in (self._omega, self._q):
+            if problem.p[0] != omega or problem.p[self.index] != q:
+                problem.p[0], problem.p[self.index] = omega, q
+                problem._last = (None, None)  # its cache is keyed by (x, lam) alone
+
+    def residual(self, x, omega, q):
+        self._set(omega, q)
+        return self._omega.residual(x, omega)
+
+    def full(self, x, omega, q):
+        self._set(omega, q)
+        R, J, R_omega = self._omega.jacobian(x, omega)
+        _, _, R_q = self._q.jacobian(x, q)
+        return R, J, R_omega, R_q
+
+    def singular_matrix(self, J, kind):
+        """J itself at a fold; at a period doubling J with its periodicity block -I turned into +I
+        (for one segment: the monodromy plus I, singular at a multiplier -1)."""
+        if kind == "fold":
+            return J
+        n, m = self.shooting.n_states, self.shooting.segments
+        A = np.array(J, dtype=float)
+        A[(m - 1) * n:, :n] += 2 * np.eye(n)
+        return A

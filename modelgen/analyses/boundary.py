@@ -1,0 +1,199 @@
+"""Where the jumps live: fold and period-doubling curves in (frequency, parameter), the API behind ``modelgen boundary``.
+
+A composite analysis: one frequency response (harmonic balance or shooting)
+at the starting value of the parameter finds the folds and period doublings;
+each is then continued in the parameter as a curve of the minimally augmented
+system (:mod:`modelgen.solvers.bifurcation`), folds on the chosen
+discretisation, period doublings by shooting. Cusps are the turning points of
+fold curves in the parameter, where two curves meet and the multi-valued band
+is born or dies; a period-doubling curve turns at the tip of its
+parametric-resonance tongue. The multi-valued band at each parameter value is
+read off the fold curves: the fold frequencies there, sorted, bound the band
+in pairs (the band lies between the two folds of one jump).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..errors import SolveError
+from ..pipeline import Model
+from ..responses import FrequencyResponse
+from ..solvers.bifurcation import BifurcationCurve
+from ..solvers.continuation import Branch, Settings, continue_branch
+from ..solvers.hb import HBTwoParameter
+from ..solvers.shooting import ShootingTwoParameter
+from .hb import frequency_response, harmonic_balance
+from .shooting import shooting_for, shooting_response
+
+METHODS = ("hb", "shoot")
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    f_hz: float
+    omega: float
+    value: float
+    slope: float = np.nan  # d f_hz / d value along the curve (from its tangent; infinite at a turning point)
+
+
+@dataclass(frozen=True)
+class Turn:
+    """A turning point of a curve in the parameter: a cusp (fold curves) or a tongue tip (period doubling)."""
+
+    kind: str
+    f_hz: float
+    omega: float
+    value: float
+    located: bool = True
+
+
+@dataclass(frozen=True)
+class Curve:
+    kind: str          # "fold" or "period-doubling"
+    method: str        # the discretisation that traced it: "hb" or "shoot"
+    start_hz: float
+    points: tuple[CurvePoint, ...]
+    turns: tuple[Turn, ...]
+    status: str
+    message: str
+
+    def frequencies_at(self, value: float) -> list[float]:
+        """Frequencies [Hz] where the curve crosses a parameter value: cubic Hermite interpolation between its
+        points with the slopes of the curve's tangent (linear next to a turning point)."""
+        q = np.array([pt.value for pt in self.points])
+        f = np.array([pt.f_hz for pt in self.points])
+        m = np.array([pt.slope for pt in self.points])
+        found = []
+        for i in range(len(q) - 1):
+            lo, hi = q[i], q[i + 1]
+            if lo == hi or not min(lo, hi) <= value <= max(lo, hi) or (value == hi and i + 1 < len(q) - 1):
+                continue
+            h, s = hi - lo, (value - lo) / (hi - lo)
+            linear = f[i] + s * (f[i + 1] - f[i])
+            if not (np.isfinite(m[i]) and np.isfinite(m[i + 1])) or max(abs(m[i]), abs(m[i + 1])) * abs(h) > \
+                    4 * abs(f[i + 1] - f[i]) + 1e-9:
+                found.append(float(linear))
+                continue
+            h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
+            found.append(float(h00 * f[i] + h10 * h * m[i] + h01 * f[i + 1] + h11 * h * m[i + 1]))
+        return found
+
+
+@dataclass(frozen=True)
+class BoundaryResult:
+    model: str
+    parameter: str
+    value_min: float
+    value_max: float
+    start_value: float
+    method: str
+    start: FrequencyResponse = field(repr=False)
+    curves: tuple[Curve, ...]
+    omega_h: float
+
+    @property
+    def cusps(self) -> tuple[Turn, ...]:
+        return tuple(t for c in self.curves if c.kind == "fold" for t in c.turns)
+
+    @property
+    def tongue_tips(self) -> tuple[Turn, ...]:
+        return tuple(t for c in self.curves if c.kind == "period-doubling" for t in c.turns)
+
+    def bands_at(self, value: float, kind: str = "fold") -> tuple[tuple[float, float], ...]:
+        """Frequency intervals [Hz] bounded by the curves of ``kind`` at one parameter value, in pairs."""
+        f = sorted(x for c in self.curves if c.kind == kind for x in c.frequencies_at(value))
+        return tuple((f[i], f[i + 1]) for i in range(0, len(f) - 1, 2))
+
+    def grid(self, count: int = 41) -> np.ndarray:
+        return np.linspace(self.value_min, self.value_max, count)
+
+
+def _check_range(model: Model, name: str, value_min: float, value_max: float) -> tuple[int, float]:
+    names = model.casadi.parameter_names
+    if name not in names[1:]:
+        raise SolveError(f"'{name}' is not a numeric parameter of {model.name} (have {', '.join(names[1:])})")
+    if not (np.isfinite(value_min) and np.isfinite(value_max)) or value_min >= value_max:
+        raise SolveError(f"need {name} min < max, got {value_min:g}, {value_max:g}")
+    parameter = model.definition.table[name]
+    for value in (value_min, value_max):
+        parameter.parse(value)  # the model's valid range: a one-line ParameterError outside it
+    index = names.index(name)
+    start = float(model.casadi.parameter_defaults[index])
+    if not value_min <= start <= value_max:
+        raise SolveError(f"the starting value {name} = {start:g} lies outside [{value_min:g}, {value_max:g}]; "
+                         f"set it inside with --set {name}=...")
+    return index, start
+
+
+def _trace(curve: BifurcationCurve, y0: np.ndarray, start: float, value_min: float, value_max: float,
+           max_steps: int, progress) -> tuple[list, list, str, str]:
+    """Continue a curve both ways from its start; points in parameter order along the curve."""
+    scale = max(abs(value_min), abs(value_max))
+    settings = Settings(lam_min=value_min, lam_max=value_max, ds=0.005, ds_max=0.02, max_steps=max_steps,
+                        lam_scale=scale, close_loops=True)
+    halves: list[Branch] = []
+    for direction in (-1, 1):
+        halves.append(continue_branch(curve, y0, start, settings, direction, progress=progress))
+    down, up = halves
+    points = list(reversed(down.points[1:])) + list(up.points)
+    # events of the down half are in reversed order along the joined curve
+    events = list(down.events) + list(up.events)
+    failed = [b for b in halves if not b.ok]
+    status = failed[0].status if failed else "completed"
+    message = "; ".join(f"{'down' if b is down else 'up'}: {b.message}" for b in halves)
+    return points, events, status, message
+
+
+def _slope(model: Model, tangent: np.ndarray, scale: float) -> float:
+    """d f_hz / d value from a curve tangent (its last entries: d Omega, d value / scale)."""
+    dq = tangent[-1] * scale
+    return model.hz_from_omega(tangent[-2]) / dq if abs(dq) > 1e-12 else np.inf
+
+
+def _near_curve(curve: Curve, f_hz: float, value: float, tolerance: float) -> bool:
+    return any(abs(f - f_hz) <= tolerance * f_hz for f in curve.frequencies_at(value))
+
+
+def boundary(model: Model, parameter: str, value_min: float, value_max: float, omega_min: float,
+             omega_max: float, method: str = "hb", harmonics: int = 10, steps: int = 200,
+             max_steps: int = 2000, progress: Callable[[int, float], None] | None = None) -> BoundaryResult:
+    """Fold and period-doubling curves of a model in (frequency, ``parameter``) over [value_min, value_max]."""
+    if method not in METHODS:
+        raise SolveError(f"method must be one of {', '.join(METHODS)}, got '{method}'")
+    index, start = _check_range(model, parameter, value_min, value_max)
+    if method == "hb":
+        response = frequency_response(model, omega_min, omega_max, harmonics=harmonics, progress=progress)
+        fold_base = HBTwoParameter(harmonic_balance(model, harmonics), model.casadi.parameter_vector(omega_min),
+                                   index)
+    else:
+        response = shooting_response(model, omega_min, omega_max, steps=steps, switch=False, progress=progress)[0]
+        fold_base = None
+    shooting = shooting_for(model, steps, 1, 1)
+    shoot_base = ShootingTwoParameter(shooting, model.casadi.parameter_vector(omega_min), index)
+    if method == "shoot":
+        fold_base = shoot_base
+    curves: list[Curve] = []
+    for kind in ("fold", "period-doubling"):
+        base = fold_base if kind == "fold" else shoot_base
+        for event in [e for e in response.events if e.kind == kind and e.located]:
+            if any(c.kind == kind and _near_curve(c, event.f_hz, start, 1e-3) for c in curves):
+                continue  # it lies on a curve already traced from another one (through a cusp or tongue tip)
+            x = event.x
+            if kind == "period-doubling" and method == "hb":  # the HB orbit as a shooting start
+                x = harmonic_balance(model, harmonics).states_at(event.x, event.omega, np.zeros(1))[0]
+            y0 = np.concatenate([x, [event.omega]])
+            curve = BifurcationCurve(base, kind, y0, start)
+            points, events, status, message = _trace(curve, y0, start, value_min, value_max, max_steps, progress)
+            scale = max(abs(value_min), abs(value_max))
+            pts = tuple(CurvePoint(model.hz_from_omega(pt.x[-1]), float(pt.x[-1]), float(pt.lam),
+                                   _slope(model, pt.tangent, scale)) for pt in points)
+            turns = tuple(Turn("cusp" if kind == "fold" else "tongue tip", model.hz_from_omega(e.point.x[-1]),
+                               float(e.point.x[-1]), float(e.point.lam), e.located)
+                          for e in events if e.kind == "fold")
+            curves.append(Curve(kind, method if kind == "fold" else "shoot", event.f_hz, pts, turns, status, message))
+    return BoundaryResult(model.name, parameter, float(value_min), float(value_max), start, method, response,
+                          tuple(curves), model.scales()[0])

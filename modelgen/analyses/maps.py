@@ -1,0 +1,385 @@
+"""Parameter maps on Dask: one frequency response per grid point, the API behind ``modelgen map``.
+
+A composite analysis. Each grid point is one task, a pure function of (model
+reference, parameter overrides, settings) that returns a small record: the
+multi-valued bands, the fold and period-doubling frequencies, the largest
+dynamic factor of each mesh over the range and the fraction of the range in
+each contact regime, read off a continuation (harmonic balance or shooting)
+or, with ``method="sweep"``, off up and down sweeps. Tasks run on
+``dask.distributed``: a local cluster of single-threaded worker processes, or
+an existing cluster given by its scheduler address. Workers share the compiled
+libraries and derived models through the cache directory (atomic writes), and
+the model is derived and compiled once in the client before the tasks start. A
+task that fails is recorded with its reason and never takes the others with
+it; each task is deterministic, so the map does not depend on the number of
+workers. Results go to an ``xarray.Dataset`` (coordinates: the grid
+parameters) written as NetCDF, and to a flat CSV.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import ModelgenError, SolveError
+from ..measures import REGIMES
+from ..params import Value
+from ..pipeline import load_model
+
+METHODS = ("hb", "shoot", "sweep")
+
+
+@dataclass(frozen=True)
+class GridAxis:
+    name: str
+    values: tuple[float, ...]
+
+
+def parse_grid(text: str) -> GridAxis:
+    """``NAME=START:STOP:COUNT`` (COUNT values from START to STOP), or ``NAME=V1,V2,...``."""
+    name, sep, spec = text.partition("=")
+    name = name.strip()
+    if not sep or not name or not spec.strip():
+        raise ModelgenError(f"--grid expects NAME=START:STOP:COUNT or NAME=V1,V2,..., got '{text}'")
+    try:
+        if ":" in spec:
+            parts = spec.split(":")
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+            if count < 1:
+                raise ModelgenError(f"--grid {name}: a grid needs at least one point, got {count}")
+            values = np.linspace(start, stop, count) if count > 1 else np.array([start])
+        else:
+            values = np.array([float(v) for v in spec.split(",")])
+    except ValueError:
+        raise ModelgenError(f"--grid {name}: cannot read '{spec}' (NAME=START:STOP:COUNT or NAME=V1,V2,...)") from None
+    if not np.all(np.isfinite(values)):
+        raise ModelgenError(f"--grid {name}: values must be finite")
+    return GridAxis(name, tuple(float(v) for v in values))
+
+
+@dataclass(frozen=True)
+class MapSettings:
+    """What every task computes: the frequency range [Hz] and the method with its discretisation."""
+
+    f_min: float
+    f_max: float
+    method: str = "hb"
+    harmonics: int = 10
+    steps_per_period: int = 200
+    df: float = 5.0                   # sweep step [Hz]
+    settle_periods: int = 200
+    record_periods: int = 20
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ModelgenError(f"method must be one of {', '.join(METHODS)}, got '{self.method}'")
+        if not 0 < self.f_min < self.f_max:
+            raise ModelgenError(f"need 0 < fmin < fmax, got {self.f_min:g}, {self.f_max:g}")
+
+
+@dataclass(frozen=True)
+class MapTask:
+    """One grid point: a pure description that crosses the wire (strings and numbers only)."""
+
+    index: tuple[int, ...]
+    reference: str
+    overrides: Mapping[str, Value]
+    parameter_file: str | None
+    settings: MapSettings
+
+
+def run_task(task: MapTask) -> dict:
+    """Compute one grid point; never raises (a failure is a record with its reason)."""
+    start = time.perf_counter()
+    try:
+        record = _compute(task)
+        record.update(status="ok", error="")
+    except ModelgenError as exc:
+        record = {"status": "failed", "error": str(exc)}
+    except Exception as exc:  # a task's own bug must not stop the map; say what it was
+        record = {"status": "failed", "error": f"internal error: {type(exc).__name__}: {exc}"}
+    record["index"] = task.index
+    record["seconds"] = time.perf_counter() - start
+    return record
+
+
+def _compute(task: MapTask) -> dict:
+    from .hb import frequency_response
+    from .shooting import shooting_response
+    from .sweep import frequency_grid, sweep_frequencies
+    from ..solvers.integrate import IntegrationSettings
+
+    s = task.settings
+    model = load_model(task.reference, dict(task.overrides), task.parameter_file)
+    nominal = model.static().nominal_mesh_force_n
+    if s.method == "sweep":
+        sweep = sweep_frequencies(model, frequency_grid(s.f_min, s.f_max, df=s.df), "both",
+                                  IntegrationSettings(s.settle_periods, s.record_periods, s.steps_per_period),
+                                  parallel=False)
+        failed = [b.error for b in sweep.branches if b.error]
+        if failed:
+            raise SolveError(failed[0])
+        return _from_sweep(model, sweep, nominal)
+    lo, hi = model.omega_from_hz(s.f_min), model.omega_from_hz(s.f_max)
+    if s.method == "hb":
+        response = frequency_response(model, lo, hi, harmonics=s.harmonics)
+    else:
+        response = shooting_response(model, lo, hi, steps=s.steps_per_period, switch=False)[0]
+    if response.status in ("stalled", "newton-failed"):
+        raise SolveError(f"continuation {response.status}: {response.message}")
+    return _from_response(response, nominal)
+
+
+def _regime_fractions(f: np.ndarray, regimes: list[str]) -> dict[str, float]:
+    """Fraction of the frequency range in each contact regime (each point weighs its share of the range)."""
+    if len(f) < 2:
+        return {r: float("nan") for r in REGIMES}
+    weights = np.gradient(f)
+    total = weights.sum()
+    return {r: float(sum(w for w, g in zip(weights, regimes) if g == r) / total) for r in REGIMES}
+
+
+def _from_response(response, nominal: float) -> dict:
+    stable = [pt for pt in response.points if pt.stable]
+    meshes = sorted(stable[0].meshes) if stable and stable[0].meshes else []
+    dynamic = {m: max(pt.meshes[m]["force_max_n"] for pt in stable) / nominal for m in meshes} if nominal else {}
+    # the regime along the frequency axis, over the stable solutions (both of them inside a multi-valued band)
+    ordered = sorted(stable, key=lambda pt: pt.f_hz)
+    regimes = [_worst(pt.meshes) for pt in ordered]
+    return {
+        "fold_hz": sorted(e.f_hz for e in response.folds),
+        "period_doubling_hz": sorted(e.f_hz for e in response.events if e.kind == "period-doubling"),
+        "bands_hz": [list(b) for b in response.multivalued_bands()],
+        "dynamic_factor": dynamic,
+        "regime_fraction": _regime_fractions(np.array([pt.f_hz for pt in ordered]), regimes),
+        "points": len(response.points),
+    }
+
+
+def _worst(meshes: dict) -> str:
+    """The most severe contact regime among the meshes of one orbit."""
+    found = [m["regime"] for m in meshes.values()]
+    return max(found, key=REGIMES.index) if found else REGIMES[0]
+
+
+def _from_sweep(model, sweep, nominal: float) -> dict:
+    from ..measures import contact_regime, mesh_indices
+
+    index = mesh_indices(model.casadi)
+    dynamic, regimes_by_f = {}, {}
+    for branch in sweep.branches:
+        for pt in branch.points:
+            worst = REGIMES[0]
+            for name, i_u, i_force, i_w in index:
+                dynamic[name] = max(dynamic.get(name, 0.0), float(pt.output_max[i_force]) / nominal)
+                regime = contact_regime(np.array([pt.output_min[i_u], pt.output_max[i_u]]), float(pt.output_max[i_w]))
+                worst = max(worst, regime, key=REGIMES.index)
+            f = round(pt.omega * sweep.omega_h / (2 * np.pi), 9)
+            regimes_by_f[f] = max(regimes_by_f.get(f, REGIMES[0]), worst, key=REGIMES.index)
+    first = sweep.coordinate_names[0]
+    f = np.array(sorted(regimes_by_f))
+    return {
+        "fold_hz": [], "period_doubling_hz": [],
+        "jumps_hz": sorted(0.5 * (j.f_from_hz + j.f_to_hz) for j in sweep.jumps if j.coordinate == first),
+        "bands_hz": [list(b) for b in sweep.bands(first)],
+        "dynamic_factor": dynamic,
+        "regime_fraction": _regime_fractions(f, [regimes_by_f[v] for v in f]),
+        "points": int(sum(len(b.points) for b in sweep.branches)),
+    }
+
+
+@dataclass(frozen=True)
+class MapResult:
+    model: str
+    axes: tuple[GridAxis, ...]
+    settings: MapSettings
+    records: tuple[dict, ...] = field(repr=False)  # in grid order (C order over the axes)
+    workers: int
+    seconds: float
+
+    @property
+    def failed(self) -> list[dict]:
+        return [r for r in self.records if r["status"] != "ok"]
+
+    def dataset(self):
+        """The map as an xarray Dataset: coordinates are the grid parameters."""
+        import xarray as xr
+
+        shape = tuple(len(a.values) for a in self.axes)
+        dims = tuple(a.name for a in self.axes)
+        ok = [r for r in self.records if r["status"] == "ok"]
+        n_fold = max((len(r["fold_hz"]) for r in ok), default=0)
+        n_pd = max((len(r["period_doubling_hz"]) for r in ok), default=0)
+        n_band = max((len(r["bands_hz"]) for r in ok), default=0)
+        meshes = sorted({m for r in ok for m in r["dynamic_factor"]})
+
+        def array(extra: int | None, get) -> np.ndarray:
+            """A variable on the grid (``extra`` None) or with one more dimension of that length, NaN-padded."""
+            out = np.full(shape + (() if extra is None else (extra,)), np.nan)
+            for r in self.records:
+                if r["status"] == "ok":
+                    value = get(r)
+                    if extra is None:
+                        out[r["index"]] = value
+                    elif len(value):
+                        out[r["index"]][: len(value)] = value
+            return out
+
+        band_lo = array(n_band, lambda r: [b[0] for b in r["bands_hz"]])
+        band_hi = array(n_band, lambda r: [b[1] for b in r["bands_hz"]])
+        status = np.empty(shape, dtype=object)
+        error = np.empty(shape, dtype=object)
+        for r in self.records:
+            status[r["index"]], error[r["index"]] = r["status"], r["error"]
+        ds = xr.Dataset(
+            {
+                "fold_hz": (dims + ("fold",), array(n_fold, lambda r: r["fold_hz"]),
+                            {"long_name": "fold frequencies (jump points)", "units": "Hz"}),
+                "period_doubling_hz": (dims + ("period_doubling",), array(n_pd, lambda r: r["period_doubling_hz"]),
+                                       {"units": "Hz"}),
+                "band_lo_hz": (dims + ("band",), band_lo, {"long_name": "multi-valued band, lower edge", "units": "Hz"}),
+                "band_hi_hz": (dims + ("band",), band_hi, {"long_name": "multi-valued band, upper edge", "units": "Hz"}),
+                "multivalued_width_hz": (dims, np.nansum(band_hi - band_lo, axis=-1) if n_band else np.zeros(shape),
+                                         {"units": "Hz"}),
+                "dynamic_factor": (dims + ("mesh",), array(len(meshes), lambda r: [r["dynamic_factor"].get(m, np.nan)
+                                                                                  for m in meshes]),
+                                   {"long_name": "largest dynamic factor over the range (stable solutions)"}),
+                "regime_fraction": (dims + ("regime",), array(len(REGIMES), lambda r: [r["regime_fraction"][g]
+                                                                                      for g in REGIMES]),
+                                    {"long_name": "fraction of the frequency range in each contact regime"}),
+                "status": (dims, status.astype(str)),
+                "error": (dims, error.astype(str)),
+                "seconds": (dims, array(None, lambda r: r["seconds"])),
+            },
+            coords={**{a.name: (a.name, np.array(a.values)) for a in self.axes}, "mesh": meshes,
+                    "regime": list(REGIMES)},
+            attrs={"model": self.model, "method": self.settings.method, "f_min_hz": self.settings.f_min,
+                   "f_max_hz": self.settings.f_max, "harmonics": self.settings.harmonics,
+                   "steps_per_period": self.settings.steps_per_period, "workers": self.workers},
+        )
+        for r in self.records:  # the seconds of failed tasks too
+            ds["seconds"].values[r["index"]] = r["seconds"]
+        return ds
+
+    def write_netcdf(self, path: str | Path) -> Path:
+        """NetCDF-4 (HDF5) through h5netcdf, written to a temporary name and moved into place."""
+        import os
+        import tempfile
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".nc")
+        os.close(fd)
+        try:
+            self.dataset().to_netcdf(tmp, engine="h5netcdf")
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        return path
+
+    def write_csv(self, path: str | Path) -> Path:
+        """One row per grid point: the grid values, status, folds, bands, dynamic factors, regime fractions."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        meshes = sorted({m for r in self.records if r["status"] == "ok" for m in r["dynamic_factor"]})
+        header = [a.name for a in self.axes] + ["status", "fold_hz", "period_doubling_hz", "bands_hz"]
+        header += [f"dynamic_factor_{m}" for m in meshes] + [f"regime_{g.replace(' ', '_')}" for g in REGIMES]
+        header += ["seconds", "error"]
+        with path.open("w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(header)
+            for r in self.records:
+                values = [a.values[i] for a, i in zip(self.axes, r["index"])]
+                ok = r["status"] == "ok"
+                row = values + [r["status"],
+                                ";".join(f"{f:.6f}" for f in r.get("fold_hz", [])),
+                                ";".join(f"{f:.6f}" for f in r.get("period_doubling_hz", [])),
+                                ";".join(f"{a:.4f}-{b:.4f}" for a, b in r.get("bands_hz", []))]
+                row += [f"{r['dynamic_factor'].get(m, float('nan')):.6g}" if ok else "" for m in meshes]
+                row += [f"{r['regime_fraction'][g]:.6g}" if ok else "" for g in REGIMES]
+                row += [f"{r['seconds']:.3f}", r["error"]]
+                writer.writerow(row)
+        return path
+
+
+def map_tasks(reference: str, axes: Sequence[GridAxis], overrides: Mapping[str, Value] | None,
+              parameter_file: str | None, settings: MapSettings) -> list[MapTask]:
+    """One task per grid point; every value checked against the model's parameters first (one-line errors)."""
+    if not 1 <= len(axes) <= 2:
+        raise ModelgenError(f"a map needs one or two --grid axes, got {len(axes)}")
+    if len({a.name for a in axes}) != len(axes):
+        raise ModelgenError("the grid axes must be different parameters")
+    model = load_model(reference, dict(overrides or {}), parameter_file)
+    for axis in axes:
+        parameter = model.definition.table[axis.name]  # unknown names: a ParameterError
+        for value in axis.values:
+            parameter.parse(value)
+    tasks = []
+    for index in np.ndindex(*(len(a.values) for a in axes)):
+        values = {a.name: a.values[i] for a, i in zip(axes, index)}
+        tasks.append(MapTask(tuple(int(i) for i in index), reference, {**(overrides or {}), **values},
+                             parameter_file, settings))
+    return tasks
+
+
+def parameter_map(reference: str, axes: Sequence[GridAxis], settings: MapSettings,
+                  overrides: Mapping[str, Value] | None = None, parameter_file: str | None = None,
+                  workers: int = 2, scheduler: str | None = None, connect_timeout: float = 5.0,
+                  progress: Callable[[int, int, float], None] | None = None, processes: bool = True) -> MapResult:
+    """Run every grid point as a Dask task (a local cluster of ``workers`` processes, or ``scheduler``).
+
+    ``processes=False`` runs the local workers as threads of this process (for tests and debugging).
+    """
+    start = time.perf_counter()
+    tasks = map_tasks(reference, axes, overrides, parameter_file, settings)
+    # derive and compile once here: the workers then find the model and its library in the shared cache
+    first = load_model(reference, dict(tasks[0].overrides), parameter_file)
+    first.kernel()
+    client, cluster = _connect(workers, scheduler, connect_timeout, processes)
+    records: list[dict | None] = [None] * len(tasks)
+    try:
+        from distributed import as_completed
+
+        futures = client.map(run_task, tasks, pure=False)
+        position = {f.key: i for i, f in enumerate(futures)}
+        done = 0
+        for future in as_completed(futures):
+            i = position[future.key]
+            try:
+                records[i] = future.result()
+            except Exception as exc:  # the worker itself died (a crash in compiled code, killed, ...)
+                records[i] = {"status": "failed", "error": f"task lost: {type(exc).__name__}: {exc}",
+                              "index": tasks[i].index, "seconds": float("nan")}
+            done += 1
+            if progress is not None:
+                progress(done, len(tasks), float(i))
+        used = len(client.scheduler_info()["workers"])
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return MapResult(first.name, tuple(axes), settings, tuple(records), used, time.perf_counter() - start)
+
+
+def _connect(workers: int, scheduler: str | None, timeout: float, processes: bool = True):
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout=f"{timeout}s"), None
+        except (OSError, TimeoutError) as exc:
+            raise ModelgenError(f"cannot reach the Dask scheduler at {scheduler} within {timeout:g} s "
+                                f"({type(exc).__name__})") from None
+    if int(workers) != workers or workers < 1:
+        raise ModelgenError(f"--workers must be a positive integer, got {workers}")
+    cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=processes, dashboard_address=None,
+                           silence_logs=50)
+    return Client(cluster), cluster
