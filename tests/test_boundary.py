@@ -1,0 +1,124 @@
+"""Fold and period-doubling curves: self-consistency with one-parameter continuations, HB against shooting,
+cusps, bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from modelgen.analyses.boundary import boundary
+from modelgen.analyses.hb import frequency_response
+from modelgen.analyses.shooting import shooting_response
+from modelgen.cli import main
+from modelgen.errors import ModelgenError
+
+
+@pytest.fixture(scope="module")
+def kappa_boundary(seed_case_1):
+    """Seed model, case I, kappa 0.12-0.3 from 0.2, by shooting (fold curve through its cusp, the PD tongue)."""
+    model = seed_case_1
+    return model, boundary(model, "kappa", 0.12, 0.3, model.omega_from_hz(1000), model.omega_from_hz(3400),
+                           method="shoot")
+
+
+def test_curves_found_and_joined_through_their_turning_points(kappa_boundary):
+    _, result = kappa_boundary
+    kinds = sorted(c.kind for c in result.curves)
+    assert kinds == ["fold", "period-doubling"]  # both folds on one curve (a cusp), both PDs on one (a tongue)
+    assert len(result.cusps) == 1 and len(result.tongue_tips) == 1
+    assert all(c.status == "completed" for c in result.curves)
+
+
+@pytest.mark.parametrize("method", ["shoot", "hb"])
+def test_every_traced_point_is_a_bifurcation_of_the_one_parameter_continuation(kappa_boundary, method):
+    """At several kappa of the curves, a frequency response at that kappa has its folds and period doublings
+    at the curve's frequencies (1e-4 relative: the issue's criterion)."""
+    model, result = kappa_boundary
+    fold = next(c for c in result.curves if c.kind == "fold")
+    for value in (0.16, 0.26):
+        expected = sorted(fold.frequencies_at(value))
+        assert len(expected) == 2
+        at = model.with_values({"kappa": value})
+        lo, hi = at.omega_from_hz(expected[0] - 15), at.omega_from_hz(expected[1] + 15)
+        if method == "hb":
+            response = frequency_response(at, lo, hi)
+        else:
+            response = shooting_response(at, lo, hi, switch=False)[0]
+        found = sorted(e.f_hz for e in response.folds)
+        assert np.allclose(found, expected, rtol=1e-4), (value, found, expected)
+    pd = next(c for c in result.curves if c.kind == "period-doubling")
+    value = 0.25
+    expected = sorted(pd.frequencies_at(value))
+    at = model.with_values({"kappa": value})
+    response = shooting_response(at, at.omega_from_hz(expected[0] - 20), at.omega_from_hz(expected[1] + 20),
+                                 switch=False)[0]
+    found = sorted(e.f_hz for e in response.events if e.kind == "period-doubling")
+    assert np.allclose(found, expected, rtol=1e-4), (found, expected)
+
+
+def test_harmonic_balance_and_shooting_curves_agree(kappa_boundary):
+    model, shot = kappa_boundary
+    hb = boundary(model, "kappa", 0.12, 0.3, model.omega_from_hz(1300), model.omega_from_hz(1500), method="hb")
+    fold_hb = next(c for c in hb.curves if c.kind == "fold")
+    fold_sh = next(c for c in shot.curves if c.kind == "fold")
+    for value in (0.15, 0.2, 0.25, 0.3):
+        assert np.allclose(sorted(fold_hb.frequencies_at(value)), sorted(fold_sh.frequencies_at(value)), rtol=2e-5)
+    assert hb.cusps[0].value == pytest.approx(shot.cusps[0].value, rel=1e-4)
+    assert hb.cusps[0].f_hz == pytest.approx(shot.cusps[0].f_hz, rel=2e-5)
+
+
+def test_cusp_converges_as_the_discretisation_is_refined(seed_case_1):
+    """The cusp in kappa from shooting at 50, 100 and 200 steps per period: differences shrink as N^-4."""
+    model = seed_case_1
+    cusps = []
+    for steps in (50, 100, 200):
+        result = boundary(model, "kappa", 0.12, 0.22, model.omega_from_hz(1300), model.omega_from_hz(1500),
+                          method="shoot", steps=steps)
+        (cusp,) = result.cusps
+        cusps.append(cusp.value)
+    first, second = abs(cusps[0] - cusps[2]), abs(cusps[1] - cusps[2])
+    assert second < first / 4 and second < 1e-6, cusps
+
+
+def test_bad_input_is_refused(seed_case_1):
+    model = seed_case_1
+    lo, hi = model.omega_from_hz(1300), model.omega_from_hz(1500)
+    with pytest.raises(ModelgenError, match="not a numeric parameter"):
+        boundary(model, "kapa", 0.1, 0.3, lo, hi)
+    with pytest.raises(ModelgenError, match="kappa"):
+        boundary(model, "kappa", 0.1, 1.2, lo, hi)  # kappa must stay below 1
+    with pytest.raises(ModelgenError, match="outside"):
+        boundary(model, "kappa", 0.3, 0.5, lo, hi)  # the starting value 0.2 is not in the range
+    with pytest.raises(ModelgenError, match="zeta"):
+        boundary(model, "zeta", -0.1, 0.1, lo, hi)  # negative damping
+
+
+def test_cli_boundary_json(tmp_path, capsys):
+    plot = tmp_path / "boundary.png"
+    code = main(["boundary", "double-mesh-helical", "--param", "kappa", "--pmin", "0.14", "--pmax", "0.22",
+                 "--fmin", "1300", "--fmax", "1500", "--method", "shoot", "--json", "--plot", str(plot)])
+    assert code == 0
+    data = json.loads(capsys.readouterr().out)
+    (curve,) = data["curves"]
+    assert curve["type"] == "fold" and {"f_hz", "kappa"} <= set(curve["points"][0])
+    (cusp,) = data["cusps"]
+    assert 0.14 < cusp["kappa"] < 0.15 and 1490 < cusp["f_hz"] < 1510
+    at_start = next(b for b in data["bands"] if abs(b["value"] - 0.2) < 1e-12)
+    (band,) = at_start["multivalued_hz"]
+    folds = sorted(f["f_hz"] for f in data["start_response"]["folds"])
+    assert np.allclose(band, folds, rtol=1e-6)
+    below = [b for b in data["bands"] if b["value"] < cusp["kappa"]]
+    assert below and all(not b["multivalued_hz"] for b in below)  # no jumps below the cusp
+    assert plot.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--param", "nope", "--pmin", "0.1", "--pmax", "0.3"], "not a numeric parameter"),
+    (["--param", "kappa", "--pmin", "0.1", "--pmax", "1.5"], "kappa"),
+])
+def test_cli_boundary_bad_input_is_one_line(args, message, capsys):
+    code = main(["boundary", "double-mesh-helical", *args, "--fmin", "1300", "--fmax", "1500"])
+    err = capsys.readouterr().err
+    assert code == 2 and message in err and len(err.strip().splitlines()) == 1
