@@ -149,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("map", help="parameter map on Dask: bands, folds, dynamic factors over a grid of parameters")
     _add_model_options(p)
     p.add_argument("--grid", action="append", required=True, metavar="NAME=START:STOP:COUNT",
-                   help="a grid axis (once or twice); NAME=V1,V2,... also works")
+                   help="a grid axis (repeatable: one axis per parameter); NAME=V1,V2,... also works")
     p.add_argument("--fmin", type=float, required=True, metavar="HZ")
     p.add_argument("--fmax", type=float, required=True, metavar="HZ")
     p.add_argument("--method", choices=("hb", "shoot", "sweep"), default="hb", help="per grid point (default hb)")
@@ -666,6 +666,8 @@ def cmd_map(args) -> int:
     _check_output(args.out, (".nc",), "--out")
     _check_output(args.csv, (".csv",), "--csv")
     axes = [parse_grid(text) for text in args.grid]
+    if args.plot and len(axes) > 2:
+        raise ModelgenError("--plot draws maps of one or two grid axes")
     settings = MapSettings(args.fmin, args.fmax, args.method, args.harmonics, args.steps_per_period, args.df)
     progress = ProgressBar("map", enabled=None if not args.json else False,
                            describe=lambda value: "grid points done")

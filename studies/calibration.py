@@ -1,15 +1,16 @@
-"""Calibration: which damping ratio and stiffness model come closest to the paper's reported numbers?
+"""Calibration on the Dask map: which damping and stiffness come closest to the paper's reported numbers?
 
 Targets (Section 4 of the paper): the multi-valued bands of u1 in case I, about 1125-1730 Hz and
 2610-2750 Hz, seen by up/down RK4 sweeps as in the paper; the maximum dynamic factors at 550 Hz
 (case I 1.63 / 0.98, case II 1.32) and at 1155 Hz (case I 8.1 / 7.83, case II 8.2).
 
-For every (zeta, stiffness model) of the grid: up and down sweeps of cases I and II, the bands of u1
-where the two sweeps differ, the dynamic factors at 550 Hz from the static equilibrium and at 1155 Hz
-on each sweep's branch (the larger is the 'maximum'). Two misfits: the band misfit is the measure of
-the symmetric difference between our bands and the paper's divided by the measure of the paper's
-bands (0 = identical, 1 = disjoint and as wide); the DF misfit is the RMS of the relative errors of the
-six dynamic factors. The score is their mean.
+The grid: the mesh damping ratio zeta_mesh, the support damping ratio (zeta, which the shafts and axial
+supports follow), a scale of the mean mesh stiffness (k_mesh) and the stiffness model (sine, square
+wave with 1 or 3 terms). For every grid point, one task of a parameter map (`modelgen map`, Dask) per
+case does what the paper did: up and down sweeps at 5 Hz, the bands of u1 where they differ, the
+dynamic factors at 550 and 1155 Hz on both sweeps' branches (the larger is the 'maximum'). Two misfits:
+the RMS relative error of the paper's four band edges (each paper band matched with the band of ours
+that overlaps it most) and the RMS relative error of the six dynamic factors. The score is their mean.
 """
 
 from __future__ import annotations
@@ -21,15 +22,13 @@ import numpy as np
 from common import arguments, write_json
 
 import matplotlib.pyplot as plt
-from modelgen import load_model
+from modelgen.analyses.maps import GridAxis, MapSettings, parameter_map
 from modelgen.solvers.integrate import IntegrationSettings
-from modelgen.analyses.steady import simulate
-from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
 
 PAPER_BANDS = ((1125.0, 1730.0), (2610.0, 2750.0))
 PAPER_DF = {"I 550": (1.63, 0.98), "II 550": (1.32,), "I 1155": (8.1, 7.83), "II 1155": (8.2,)}
 SWEEP = IntegrationSettings(settle_periods=200, record_periods=10, steps_per_period=200)
-POINT = IntegrationSettings(settle_periods=300, record_periods=10, steps_per_period=200)
+K_MESH = 5e8  # Table 1
 STIFFNESS = {"sine": ("sine", 1), "square1": ("square", 1), "square2": ("square", 2), "square3": ("square", 3)}
 
 
@@ -69,126 +68,139 @@ def score(row: dict) -> dict:
     return row
 
 
-def evaluate(zeta: float, stiffness: str, fmin: float, fmax: float, df: float, overrides: dict) -> dict:
+def evaluate(stiffness: str, zetas_mesh, zetas_support, k_scales, fmin: float, fmax: float, df: float,
+             overrides: dict, workers: int) -> list[dict]:
+    """One map per case over (zeta_mesh, zeta, k_mesh) for one stiffness model; rows of the calibration grid."""
     kind, terms = STIFFNESS[stiffness]
-    grid = frequency_grid(fmin, fmax, df=df)
-    row: dict = {"zeta": zeta, "stiffness": stiffness}
+    axes = [GridAxis("zeta_mesh", tuple(zetas_mesh)), GridAxis("zeta", tuple(zetas_support)),
+            GridAxis("k_mesh", tuple(K_MESH * k for k in k_scales))]
+    settings = MapSettings(fmin, fmax, method="sweep", df=df, settle_periods=SWEEP.settle_periods,
+                           record_periods=SWEEP.record_periods, probe_hz=(550.0, 1155.0))
+    maps = {}
     for case in ("I", "II"):
-        model = load_model("double-mesh-helical", {**overrides, "zeta": zeta, "stiffness": kind,
-                                                  "n_fourier": terms, "case": case})
-        sweep = sweep_frequencies(model, grid, "both", SWEEP)
-        row[f"bands_{case}"] = [list(b) for b in sweep.bands("u1")]
-        at_550 = simulate(model, 550.0, settings=POINT).summary.meshes
-        row[f"df_{case}_550"] = [m.dynamic_factor_max for m in at_550]
-        on_branches = {}
-        for direction in ("up", "down"):
-            meshes = simulate(model, 1155.0, settings=POINT, state=sweep.state_at(direction, 1155.0)).summary.meshes
-            on_branches[direction] = {"df": [m.dynamic_factor_max for m in meshes], "regime": [m.regime for m in meshes]}
-        row[f"df_{case}_1155_branches"] = on_branches
-        row[f"df_{case}_1155"] = list(np.max([b["df"] for b in on_branches.values()], axis=0))
-    return score(row)
+        fixed = {**overrides, "stiffness": kind, "n_fourier": terms, "case": case}
+        maps[case] = parameter_map("double-mesh-helical", axes, settings, fixed, workers=workers)
+        failed = maps[case].failed
+        if failed:
+            print(f"{len(failed)} tasks failed, e.g. {failed[0]['error']}")
+    rows = []
+    for rec_I, rec_II in zip(maps["I"].records, maps["II"].records):
+        if rec_I["status"] != "ok" or rec_II["status"] != "ok":
+            continue
+        i, j, k = rec_I["index"]
+        at_I, at_II = rec_I["dynamic_factor_at"], rec_II["dynamic_factor_at"]
+        rows.append(score({
+            "stiffness": stiffness, "zeta_mesh": zetas_mesh[i], "zeta": zetas_support[j], "k_scale": k_scales[k],
+            "bands_I": rec_I["bands_hz"],
+            "df_I_550": [at_I["550"]["u1"], at_I["550"]["u2"]], "df_II_550": [at_II["550"]["u1"]],
+            "df_I_1155": [at_I["1155"]["u1"], at_I["1155"]["u2"]], "df_II_1155": [at_II["1155"]["u1"]],
+        }))
+    return rows, {case: m.seconds for case, m in maps.items()}
 
 
 def sensitivity(rows: list[dict], best: dict) -> dict:
-    """Change of each target quantity per +0.01 in zeta around the best fit (same stiffness model)."""
-    same = sorted((r for r in rows if r["stiffness"] == best["stiffness"]), key=lambda r: r["zeta"])
-    i = next(k for k, r in enumerate(same) if r["zeta"] == best["zeta"])
-    lo, hi = same[max(i - 1, 0)], same[min(i + 1, len(same) - 1)]
-    if lo is hi:
-        return {}
-    dz = (hi["zeta"] - lo["zeta"]) / 0.01
-    keys = ("df_I_550", "df_II_550", "df_I_1155", "df_II_1155")
-    result = {k: [(b - a) / dz for a, b in zip(lo[k], hi[k])] for k in keys}
-    result["band_misfit"] = (hi["band_misfit"] - lo["band_misfit"]) / dz
-    result["df_misfit"] = (hi["df_misfit"] - lo["df_misfit"]) / dz
-    result["between"] = [lo["zeta"], hi["zeta"]]
+    """Change of each target quantity per +0.01 of zeta_mesh and of zeta, and per +10 % of k_mesh, around the
+    best fit (neighbouring grid points, the other grid values held)."""
+    keys = ("df_I_550", "df_II_550", "df_I_1155", "df_II_1155", "band_misfit", "df_misfit")
+    result = {}
+    for name, unit in (("zeta_mesh", 0.01), ("zeta", 0.01), ("k_scale", 0.1)):
+        same = sorted((r for r in rows if r["stiffness"] == best["stiffness"] and
+                       all(r[o] == best[o] for o in ("zeta_mesh", "zeta", "k_scale") if o != name)),
+                      key=lambda r: r[name])
+        i = next(k for k, r in enumerate(same) if r is best)
+        lo, hi = same[max(i - 1, 0)], same[min(i + 1, len(same) - 1)]
+        if lo is hi:
+            continue
+        step = (hi[name] - lo[name]) / unit
+
+        def slope(key):
+            a, b = lo[key], hi[key]
+            return [(y - x) / step for x, y in zip(a, b)] if isinstance(a, list) else (b - a) / step
+
+        result[name] = {key: slope(key) for key in keys} | {"between": [lo[name], hi[name]]}
     return result
 
 
-def plot(rows: list[dict], zetas, path) -> None:
-    """Bands against zeta beside the paper's, the dynamic factors against zeta, and both misfits."""
-    fig, (ax_bands, ax_df, ax_score) = plt.subplots(1, 3, figsize=(17, 4.8), gridspec_kw={"width_ratios": [3, 2, 2]})
-    names = list(STIFFNESS)
-    width = 0.8 * min(np.diff(zetas)) if len(zetas) > 1 else 0.01
+def plot(rows: list[dict], path) -> None:
+    """Misfits over the grid: bands against DFs for every grid point, and the best bands beside the paper's."""
+    fig, (ax_score, ax_bands) = plt.subplots(1, 2, figsize=(14, 5), gridspec_kw={"width_ratios": [1, 1]})
+    for j, name in enumerate(STIFFNESS):
+        mine = [r for r in rows if r["stiffness"] == name and r["band_misfit"] > 0 and r["df_misfit"] > 0]
+        if mine:
+            ax_score.scatter([r["band_misfit"] for r in mine], [r["df_misfit"] for r in mine], s=18, color=f"C{j}",
+                             label=name)
+    best = sorted(rows, key=lambda r: r["score"])[:8]
     for lo, hi in PAPER_BANDS:
-        ax_bands.axhspan(lo, hi, color="0.85", zorder=0)
-    for j, name in enumerate(names):
-        offset = (j - (len(names) - 1) / 2) * width / len(names)
-        mine = sorted((r for r in rows if r["stiffness"] == name), key=lambda r: r["zeta"])
-        for k, r in enumerate(mine):
-            for i, (lo, hi) in enumerate(r["bands_I"]):
-                ax_bands.plot([r["zeta"] + offset] * 2, [lo, max(hi, lo + 5)], color=f"C{j}", lw=3,
-                              label=name if k == 0 and i == 0 else None)
-        z = [r["zeta"] for r in mine]
-        ax_df.plot(z, [r["df_I_550"][0] for r in mine], "o-", color=f"C{j}", label=f"{name}, 550 Hz")
-        ax_df.plot(z, [r["df_I_1155"][0] for r in mine], "s--", color=f"C{j}", label=f"{name}, 1155 Hz")
-        ax_score.plot(z, [r["band_misfit"] for r in mine], "o-", color=f"C{j}", label=f"{name} bands")
-        ax_score.plot(z, [r["df_misfit"] for r in mine], "s--", color=f"C{j}", label=f"{name} DF")
-    ax_bands.set_xlim(min(zetas) - width, max(zetas) + width)
-    ax_bands.set_ylabel("mesh frequency [Hz]")
-    ax_bands.set_title("multi-valued bands of u1, case I (up/down sweeps); grey: paper", fontsize=10)
-    for value in (PAPER_DF["I 550"][0], PAPER_DF["I 1155"][0]):
-        ax_df.axhline(value, color="0.5", lw=1, ls=":")
-    ax_df.set_ylabel("dynamic factor, case I mesh 1")
-    ax_df.set_yscale("log")
-    ax_df.set_title("maximum DF, case I mesh 1; dotted: paper (1.63, 8.1)", fontsize=10)
-    ax_score.set_ylabel("misfit")
+        ax_bands.axvspan(lo, hi, color="0.85", zorder=0)
+    for k, r in enumerate(best):
+        for lo, hi in r["bands_I"]:
+            ax_bands.plot([lo, max(hi, lo + 5)], [k, k], color="tab:blue", lw=4)
+    ax_bands.set_yticks(range(len(best)))
+    ax_bands.set_yticklabels([f"{r['stiffness']}, zeta_mesh {r['zeta_mesh']:g}, zeta {r['zeta']:g}, "
+                              f"k x {r['k_scale']:g}" for r in best], fontsize=7)
+    ax_bands.invert_yaxis()
+    ax_bands.set_xlabel("mesh frequency [Hz]")
+    ax_bands.set_title("bands of u1, case I, of the 8 best grid points (grey: paper)", fontsize=10)
+    ax_score.set_xlabel("band misfit")
+    ax_score.set_ylabel("dynamic-factor misfit")
+    ax_score.set_xscale("log")
     ax_score.set_yscale("log")
-    ax_score.set_title("band misfit (solid) and DF misfit (dashed)", fontsize=10)
-    for ax in (ax_bands, ax_df, ax_score):
-        ax.set_xlabel("damping ratio zeta")
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7, ncol=2)
+    ax_score.grid(alpha=0.3, which="both")
+    ax_score.legend(fontsize=8)
+    ax_score.set_title("every grid point (zeta_mesh x zeta x k_mesh)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
 
 
-def rescore_option(parser) -> None:
+def options(parser) -> None:
     parser.add_argument("--rescore", action="store_true",
                         help="recompute the misfits of the grid in calibration.json without new runs")
+    parser.add_argument("--workers", type=int, default=2, help="local Dask workers")
 
 
-def table(rows: list[dict]) -> None:
-    print(f"{'zeta':>6} {'stiffness':>9} {'bands of u1, case I [Hz]':>34} {'DF 550 I':>11} {'II':>5} "
-          f"{'DF 1155 I':>11} {'II':>5} {'bands':>6} {'DF':>6}")
-    for r in rows:
+def table(rows: list[dict], count: int = 12) -> None:
+    print(f"{'stiffness':>9} {'zeta_mesh':>9} {'zeta':>5} {'k x':>4} {'bands of u1, case I [Hz]':>34} "
+          f"{'DF 550 I':>11} {'II':>5} {'DF 1155 I':>11} {'II':>5} {'bands':>6} {'DF':>6}")
+    for r in sorted(rows, key=lambda r: r["score"])[:count]:
         bands = ", ".join(f"{lo:.0f}-{hi:.0f}" for lo, hi in r["bands_I"]) or "none"
-        print(f"{r['zeta']:6.3f} {r['stiffness']:>9} {bands:>34} {r['df_I_550'][0]:5.2f}/{r['df_I_550'][1]:5.2f} "
-              f"{r['df_II_550'][0]:5.2f} {r['df_I_1155'][0]:5.2f}/{r['df_I_1155'][1]:5.2f} {r['df_II_1155'][0]:5.2f} "
+        print(f"{r['stiffness']:>9} {r['zeta_mesh']:9.3f} {r['zeta']:5.3f} {r['k_scale']:4.2f} {bands:>34} "
+              f"{r['df_I_550'][0]:5.2f}/{r['df_I_550'][1]:5.2f} {r['df_II_550'][0]:5.2f} "
+              f"{r['df_I_1155'][0]:5.2f}/{r['df_I_1155'][1]:5.2f} {r['df_II_1155'][0]:5.2f} "
               f"{r['band_misfit']:6.3f} {r['df_misfit']:6.3f}")
 
 
 def main() -> None:
-    args = arguments(__doc__.splitlines()[0], calibrated=False, extra=rescore_option)
+    args = arguments(__doc__.splitlines()[0], calibrated=False, extra=options)
     path = args.out / "calibration.json"
     if args.rescore:
         saved = json.loads(path.read_text())
-        rows, (fmin, fmax, df) = [score(r) for r in saved["grid"]], saved["settings"]["sweep"]
-        zetas = sorted({r["zeta"] for r in rows})
+        rows = [score(r) for r in saved["grid"]]
+        timing = saved.get("seconds", {})
     else:
         if args.quick:
-            zetas, models, (fmin, fmax, df) = (0.03, 0.05), ("sine", "square3"), (900.0, 3300.0, 10.0)
+            zm, zs, ks, models, (fmin, fmax, df) = (0.03, 0.05), (0.04,), (1.0,), ("sine",), (550.0, 2000.0, 5.0)
         else:
-            zetas, models = (0.02, 0.025, 0.03, 0.035, 0.04, 0.045, 0.05, 0.06, 0.08, 0.1), tuple(STIFFNESS)
-            fmin, fmax, df = 300.0, 3300.0, 5.0
-        combos = [(z, m) for m in models for z in zetas]
-        rows, start = [], time.perf_counter()
-        for k, (zeta, name) in enumerate(combos, 1):
-            rows.append(evaluate(zeta, name, fmin, fmax, df, args.overrides))
-            print(f"[{k}/{len(combos)}] zeta {zeta:g} {name}: bands {rows[-1]['bands_I']}, "
-                  f"{time.perf_counter() - start:.0f} s", flush=True)
+            zm, zs, ks = (0.02, 0.03, 0.04, 0.05, 0.06), (0.02, 0.04, 0.06), (0.8, 1.0, 1.2)
+            models, (fmin, fmax, df) = ("sine", "square1", "square3"), (300.0, 3300.0, 5.0)
+        rows, timing, start = [], {}, time.perf_counter()
+        for name in models:
+            found, seconds = evaluate(name, zm, zs, ks, fmin, fmax, df, args.overrides, args.workers)
+            rows += found
+            timing[name] = seconds
+            print(f"{name}: {len(found)} grid points, maps of cases I/II {seconds['I']:.0f}/{seconds['II']:.0f} s, "
+                  f"{time.perf_counter() - start:.0f} s in all", flush=True)
     table(rows)
     print(f"paper: bands {PAPER_BANDS}, DF {PAPER_DF}")
     best = {key: min(rows, key=lambda r: r[key]) for key in ("score", "band_misfit", "df_misfit")}
     for key, label in (("score", "mean of the two misfits"), ("band_misfit", "bands only"), ("df_misfit", "DFs only")):
         b = best[key]
-        print(f"best, {label}: zeta {b['zeta']:g}, {b['stiffness']} (band misfit {b['band_misfit']:.3f}, "
-              f"DF misfit {b['df_misfit']:.3f})")
-    plot(rows, zetas, args.out / "calibration.png")
+        print(f"best, {label}: {b['stiffness']}, zeta_mesh {b['zeta_mesh']:g}, zeta {b['zeta']:g}, "
+              f"k_mesh x {b['k_scale']:g} (band misfit {b['band_misfit']:.3f}, DF misfit {b['df_misfit']:.3f})")
+    plot(rows, args.out / "calibration.png")
     write_json(path, {"grid": rows, "best": best["score"], "best_bands": best["band_misfit"],
                       "best_dynamic_factors": best["df_misfit"], "sensitivity": sensitivity(rows, best["score"]),
-                      "settings": {"sweep": [fmin, fmax, df], "overrides": args.overrides}})
+                      "seconds": timing, "settings": {"overrides": args.overrides}})
 
 
 if __name__ == "__main__":

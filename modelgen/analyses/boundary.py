@@ -1,10 +1,11 @@
 """Where the jumps live: fold and period-doubling curves in (frequency, parameter), the API behind ``modelgen boundary``.
 
-A composite analysis: one frequency response (harmonic balance or shooting)
-at the starting value of the parameter finds the folds and period doublings;
-each is then continued in the parameter as a curve of the minimally augmented
-system (:mod:`modelgen.solvers.bifurcation`), folds on the chosen
-discretisation, period doublings by shooting. Cusps are the turning points of
+A composite analysis: frequency responses (harmonic balance or shooting) at
+the starting value of the parameter and at both ends of its range find the
+folds and period doublings; each not yet on a traced curve is continued in the
+parameter as a curve of the minimally augmented system
+(:mod:`modelgen.solvers.bifurcation`), folds on the chosen discretisation,
+period doublings by shooting. Cusps are the turning points of
 fold curves in the parameter, where two curves meet and the multi-valued band
 is born or dies; a period-doubling curve turns at the tip of its
 parametric-resonance tongue. The multi-valued band at each parameter value is
@@ -165,35 +166,43 @@ def boundary(model: Model, parameter: str, value_min: float, value_max: float, o
     if method not in METHODS:
         raise SolveError(f"method must be one of {', '.join(METHODS)}, got '{method}'")
     index, start = _check_range(model, parameter, value_min, value_max)
-    if method == "hb":
-        response = frequency_response(model, omega_min, omega_max, harmonics=harmonics, progress=progress)
-        fold_base = HBTwoParameter(harmonic_balance(model, harmonics), model.casadi.parameter_vector(omega_min),
-                                   index)
-    else:
-        response = shooting_response(model, omega_min, omega_max, steps=steps, switch=False, progress=progress)[0]
-        fold_base = None
-    shooting = shooting_for(model, steps, 1, 1)
-    shoot_base = ShootingTwoParameter(shooting, model.casadi.parameter_vector(omega_min), index)
-    if method == "shoot":
-        fold_base = shoot_base
+
+    def one_parameter(at: Model):
+        lo, hi = omega_min, omega_max
+        if method == "hb":
+            return frequency_response(at, lo, hi, harmonics=harmonics, progress=progress)
+        return shooting_response(at, lo, hi, steps=steps, switch=False, progress=progress)[0]
+
+    p = model.casadi.parameter_vector(omega_min)
+    fold_base = HBTwoParameter(harmonic_balance(model, harmonics), p, index) if method == "hb" else None
+    shoot_base = ShootingTwoParameter(shooting_for(model, steps, 1, 1), p, index)
+    fold_base = fold_base or shoot_base
     curves: list[Curve] = []
-    for kind in ("fold", "period-doubling"):
-        base = fold_base if kind == "fold" else shoot_base
-        for event in [e for e in response.events if e.kind == kind and e.located]:
-            if any(c.kind == kind and _near_curve(c, event.f_hz, start, 1e-3) for c in curves):
-                continue  # it lies on a curve already traced from another one (through a cusp or tongue tip)
-            x = event.x
-            if kind == "period-doubling" and method == "hb":  # the HB orbit as a shooting start
-                x = harmonic_balance(model, harmonics).states_at(event.x, event.omega, np.zeros(1))[0]
-            y0 = np.concatenate([x, [event.omega]])
-            curve = BifurcationCurve(base, kind, y0, start)
-            points, events, status, message = _trace(curve, y0, start, value_min, value_max, max_steps, progress)
-            scale = max(abs(value_min), abs(value_max))
-            pts = tuple(CurvePoint(model.hz_from_omega(pt.x[-1]), float(pt.x[-1]), float(pt.lam),
-                                   _slope(model, pt.tangent, scale)) for pt in points)
-            turns = tuple(Turn("cusp" if kind == "fold" else "tongue tip", model.hz_from_omega(e.point.x[-1]),
-                               float(e.point.x[-1]), float(e.point.lam), e.located)
-                          for e in events if e.kind == "fold")
-            curves.append(Curve(kind, method if kind == "fold" else "shoot", event.f_hz, pts, turns, status, message))
+    response = None
+    # Seeds: the starting value, then the ends of the range, for curves that never reach the starting value.
+    for value in (start, value_min, value_max):
+        at = model if value == start else model.with_values({parameter: value})
+        seed = one_parameter(at)
+        response = response or seed
+        for kind in ("fold", "period-doubling"):
+            base = fold_base if kind == "fold" else shoot_base
+            for event in [e for e in seed.events if e.kind == kind and e.located]:
+                if any(c.kind == kind and _near_curve(c, event.f_hz, value, 1e-3) for c in curves):
+                    continue  # on a curve traced already (from another seed, through a cusp or tongue tip)
+                x = event.x
+                if kind == "period-doubling" and method == "hb":  # the HB orbit as a shooting start
+                    x = harmonic_balance(model, harmonics).states_at(event.x, event.omega, np.zeros(1))[0]
+                y0 = np.concatenate([x, [event.omega]])
+                curve = BifurcationCurve(base, kind, y0, value)
+                points, events, status, message = _trace(curve, y0, value, value_min, value_max, max_steps,
+                                                         progress)
+                scale = max(abs(value_min), abs(value_max))
+                pts = tuple(CurvePoint(model.hz_from_omega(pt.x[-1]), float(pt.x[-1]), float(pt.lam),
+                                       _slope(model, pt.tangent, scale)) for pt in points)
+                turns = tuple(Turn("cusp" if kind == "fold" else "tongue tip", model.hz_from_omega(e.point.x[-1]),
+                                   float(e.point.x[-1]), float(e.point.lam), e.located)
+                              for e in events if e.kind == "fold")
+                curves.append(Curve(kind, method if kind == "fold" else "shoot", event.f_hz, pts, turns, status,
+                                    message))
     return BoundaryResult(model.name, parameter, float(value_min), float(value_max), start, method, response,
                           tuple(curves), model.scales()[0])

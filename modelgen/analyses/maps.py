@@ -76,6 +76,7 @@ class MapSettings:
     df: float = 5.0                   # sweep step [Hz]
     settle_periods: int = 200
     record_periods: int = 20
+    probe_hz: tuple[float, ...] = ()  # frequencies at which to report the dynamic factors too
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -126,7 +127,7 @@ def _compute(task: MapTask) -> dict:
         failed = [b.error for b in sweep.branches if b.error]
         if failed:
             raise SolveError(failed[0])
-        return _from_sweep(model, sweep, nominal)
+        return _from_sweep(model, sweep, nominal, s.probe_hz)
     lo, hi = model.omega_from_hz(s.f_min), model.omega_from_hz(s.f_max)
     if s.method == "hb":
         response = frequency_response(model, lo, hi, harmonics=s.harmonics)
@@ -134,7 +135,7 @@ def _compute(task: MapTask) -> dict:
         response = shooting_response(model, lo, hi, steps=s.steps_per_period, switch=False)[0]
     if response.status in ("stalled", "newton-failed"):
         raise SolveError(f"continuation {response.status}: {response.message}")
-    return _from_response(response, nominal)
+    return _from_response(response, nominal, s.probe_hz)
 
 
 def _regime_fractions(f: np.ndarray, regimes: list[str]) -> dict[str, float]:
@@ -146,10 +147,36 @@ def _regime_fractions(f: np.ndarray, regimes: list[str]) -> dict[str, float]:
     return {r: float(sum(w for w, g in zip(weights, regimes) if g == r) / total) for r in REGIMES}
 
 
-def _from_response(response, nominal: float) -> dict:
+def _probe_response(stable, meshes, nominal: float, f_hz: float) -> dict[str, float]:
+    """Largest dynamic factor of each mesh at f_hz over the stable solutions there (linear between the points
+    of each stable stretch of the branch that crosses f_hz)."""
+    found = {m: float("nan") for m in meshes}
+    for a, b in zip(stable, stable[1:]):
+        if min(a.f_hz, b.f_hz) <= f_hz <= max(a.f_hz, b.f_hz) and a.f_hz != b.f_hz:
+            s = (f_hz - a.f_hz) / (b.f_hz - a.f_hz)
+            for m in meshes:
+                value = ((1 - s) * a.meshes[m]["force_max_n"] + s * b.meshes[m]["force_max_n"]) / nominal
+                found[m] = value if not np.isfinite(found[m]) else max(found[m], value)
+    return found
+
+
+def _from_response(response, nominal: float, probes: tuple[float, ...] = ()) -> dict:
     stable = [pt for pt in response.points if pt.stable]
     meshes = sorted(stable[0].meshes) if stable and stable[0].meshes else []
     dynamic = {m: max(pt.meshes[m]["force_max_n"] for pt in stable) / nominal for m in meshes} if nominal else {}
+    runs, run = [], []  # consecutive stable points (a stretch of the branch between instabilities)
+    for pt in response.points:
+        if pt.stable:
+            run.append(pt)
+        elif run:
+            runs.append(run)
+            run = []
+    runs.append(run)
+    at = {}
+    for f in probes:
+        values = [_probe_response(r, meshes, nominal, f) for r in runs if len(r) > 1]
+        at[f"{f:g}"] = {m: float(np.nanmax([v[m] for v in values])) if values and
+                        np.any(np.isfinite([v[m] for v in values])) else float("nan") for m in meshes}
     # the regime along the frequency axis, over the stable solutions (both of them inside a multi-valued band)
     ordered = sorted(stable, key=lambda pt: pt.f_hz)
     regimes = [_worst(pt.meshes) for pt in ordered]
@@ -159,6 +186,7 @@ def _from_response(response, nominal: float) -> dict:
         "bands_hz": [list(b) for b in response.multivalued_bands()],
         "dynamic_factor": dynamic,
         "regime_fraction": _regime_fractions(np.array([pt.f_hz for pt in ordered]), regimes),
+        "dynamic_factor_at": at,
         "points": len(response.points),
     }
 
@@ -169,16 +197,21 @@ def _worst(meshes: dict) -> str:
     return max(found, key=REGIMES.index) if found else REGIMES[0]
 
 
-def _from_sweep(model, sweep, nominal: float) -> dict:
+def _from_sweep(model, sweep, nominal: float, probes: tuple[float, ...] = ()) -> dict:
     from ..measures import contact_regime, mesh_indices
 
     index = mesh_indices(model.casadi)
     dynamic, regimes_by_f = {}, {}
+    at = {f"{f:g}": {name: float("nan") for name, *_ in index} for f in probes}
     for branch in sweep.branches:
         for pt in branch.points:
             worst = REGIMES[0]
+            f_pt = pt.omega * sweep.omega_h / (2 * np.pi)
+            probe = next((f"{f:g}" for f in probes if abs(f - f_pt) < 1e-6 * f), None)
             for name, i_u, i_force, i_w in index:
                 dynamic[name] = max(dynamic.get(name, 0.0), float(pt.output_max[i_force]) / nominal)
+                if probe is not None:  # the larger of the two sweeps' branches there
+                    at[probe][name] = float(np.nanmax([at[probe][name], pt.output_max[i_force] / nominal]))
                 regime = contact_regime(np.array([pt.output_min[i_u], pt.output_max[i_u]]), float(pt.output_max[i_w]))
                 worst = max(worst, regime, key=REGIMES.index)
             f = round(pt.omega * sweep.omega_h / (2 * np.pi), 9)
@@ -191,6 +224,7 @@ def _from_sweep(model, sweep, nominal: float) -> dict:
         "bands_hz": [list(b) for b in sweep.bands(first)],
         "dynamic_factor": dynamic,
         "regime_fraction": _regime_fractions(f, [regimes_by_f[v] for v in f]),
+        "dynamic_factor_at": at,
         "points": int(sum(len(b.points) for b in sweep.branches)),
     }
 
@@ -254,12 +288,14 @@ class MapResult:
                 "regime_fraction": (dims + ("regime",), array(len(REGIMES), lambda r: [r["regime_fraction"][g]
                                                                                       for g in REGIMES]),
                                     {"long_name": "fraction of the frequency range in each contact regime"}),
+                "dynamic_factor_at": (dims + ("probe", "mesh"), self._probes(shape, meshes),
+                                      {"long_name": "largest dynamic factor at the probe frequencies"}),
                 "status": (dims, status.astype(str)),
                 "error": (dims, error.astype(str)),
                 "seconds": (dims, array(None, lambda r: r["seconds"])),
             },
             coords={**{a.name: (a.name, np.array(a.values)) for a in self.axes}, "mesh": meshes,
-                    "regime": list(REGIMES)},
+                    "regime": list(REGIMES), "probe": np.array(self.settings.probe_hz, dtype=float)},
             attrs={"model": self.model, "method": self.settings.method, "f_min_hz": self.settings.f_min,
                    "f_max_hz": self.settings.f_max, "harmonics": self.settings.harmonics,
                    "steps_per_period": self.settings.steps_per_period, "workers": self.workers},
@@ -267,6 +303,14 @@ class MapResult:
         for r in self.records:  # the seconds of failed tasks too
             ds["seconds"].values[r["index"]] = r["seconds"]
         return ds
+
+    def _probes(self, shape, meshes) -> np.ndarray:
+        out = np.full(shape + (len(self.settings.probe_hz), len(meshes)), np.nan)
+        for r in self.records:
+            if r["status"] == "ok":
+                for k, f in enumerate(self.settings.probe_hz):
+                    out[r["index"]][k] = [r["dynamic_factor_at"][f"{f:g}"].get(m, np.nan) for m in meshes]
+        return out
 
     def write_netcdf(self, path: str | Path) -> Path:
         """NetCDF-4 (HDF5) through h5netcdf, written to a temporary name and moved into place."""
@@ -313,8 +357,8 @@ class MapResult:
 def map_tasks(reference: str, axes: Sequence[GridAxis], overrides: Mapping[str, Value] | None,
               parameter_file: str | None, settings: MapSettings) -> list[MapTask]:
     """One task per grid point; every value checked against the model's parameters first (one-line errors)."""
-    if not 1 <= len(axes) <= 2:
-        raise ModelgenError(f"a map needs one or two --grid axes, got {len(axes)}")
+    if len(axes) < 1:
+        raise ModelgenError("a map needs at least one --grid axis")
     if len({a.name for a in axes}) != len(axes):
         raise ModelgenError("the grid axes must be different parameters")
     model = load_model(reference, dict(overrides or {}), parameter_file)
