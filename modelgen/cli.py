@@ -634,19 +634,23 @@ def cmd_boundary(args) -> int:
     for number, curve in enumerate(result.curves, 1):
         q = [pt.value for pt in curve.points]
         f = [pt.f_hz for pt in curve.points]
-        lines.append(f"{curve.kind} curve {number} (from {curve.start_hz:.4f} Hz): {len(curve.points)} points, "
+        label = curve.kind + ("" if curve.period == 1 else f" (period-{curve.period} branch)")
+        lines.append(f"{label} curve {number} (from {curve.start_hz:.4f} Hz): {len(curve.points)} points, "
                      f"{name} {min(q):.6g}-{max(q):.6g}, {min(f):.2f}-{max(f):.2f} Hz; {curve.status}")
         for turn in curve.turns:
-            meaning = ("two fold curves meet: the multi-valued band is born or dies here" if turn.kind == "cusp"
-                       else "tip of the parametric-resonance tongue")
+            meaning = ("tip of the parametric-resonance tongue" if turn.kind != "cusp" else
+                       "two fold curves meet: the multi-valued band is born or dies here" if curve.period == 1 else
+                       "two folds of the period-doubled branch meet")
             note = "" if turn.located else " (NOT LOCATED, approximate)"
             lines.append(f"  {turn.kind} at {turn.f_hz:.4f} Hz, {name} = {turn.value:.6g}: {meaning}{note}")
     shown = data["bands"][:: max(1, (len(data["bands"]) - 1) // 8)]
     for entry in shown + ([data["bands"][-1]] if shown[-1] is not data["bands"][-1] else []):
         bands = ", ".join(f"{lo:.2f}-{hi:.2f}" for lo, hi in entry["multivalued_hz"]) or "none"
         doubling = ", ".join(f"{lo:.2f}-{hi:.2f}" for lo, hi in entry["period_doubling_hz"])
+        second = ", ".join(f"{f:.2f}" for f in entry["period_two_folds_hz"])
         lines.append(f"  {name} = {entry['value']:.6g}: multi-valued {bands}"
-                     + (f"; period-doubled {doubling}" if doubling else ""))
+                     + (f"; period-doubled {doubling}" if doubling else "")
+                     + (f"; period-2 branch folds at {second}" if second else ""))
     if "plot" in data:
         lines.append(f"wrote {data['plot']}")
     _emit(args, data, "\n".join(lines))

@@ -228,9 +228,14 @@ def plot_boundary(result, path: str | Path) -> Path:
             ax.fill_betweenx(grid, lo, hi, where=np.isfinite(lo) & np.isfinite(hi), label=label, **style)
     labelled = set()
     for curve in result.curves:
-        style = dict(color="tab:blue", lw=1.6) if curve.kind == "fold" else dict(color="tab:purple", lw=1.4, ls="--")
-        label = None if curve.kind in labelled else f"{curve.kind} curve"
-        labelled.add(curve.kind)
+        if curve.kind == "fold" and curve.period > 1:
+            style, name = dict(color="tab:orange", lw=1.4, ls="-."), f"fold of the period-{curve.period} branch"
+        elif curve.kind == "fold":
+            style, name = dict(color="tab:blue", lw=1.6), "fold curve"
+        else:
+            style, name = dict(color="tab:purple", lw=1.4, ls="--"), "period-doubling curve"
+        label = None if name in labelled else name
+        labelled.add(name)
         ax.plot([pt.f_hz for pt in curve.points], [pt.value for pt in curve.points], label=label, **style)
     for turns, marker, label in ((result.cusps, "o", "cusp"), (result.tongue_tips, "s", "tongue tip")):
         if turns:

@@ -149,14 +149,16 @@ def boundary_data(result, grid: int = 41) -> dict:
     curves = []
     for curve in result.curves:
         curves.append({
-            "type": curve.kind, "method": curve.method, "start_hz": curve.start_hz, "status": curve.status,
+            "type": curve.kind, "period": curve.period, "method": curve.method, "start_hz": curve.start_hz,
+            "status": curve.status,
             "message": curve.message,
             "points": [{"f_hz": pt.f_hz, "omega": pt.omega, name: pt.value} for pt in curve.points],
             "turning_points": [{"type": t.kind, "f_hz": t.f_hz, name: t.value, "located": t.located}
                                for t in curve.turns],
         })
     bands = [{"value": float(q), "multivalued_hz": [list(b) for b in result.bands_at(q)],
-              "period_doubling_hz": [list(b) for b in result.bands_at(q, "period-doubling")]}
+              "period_doubling_hz": [list(b) for b in result.bands_at(q, "period-doubling")],
+              "period_two_folds_hz": list(result.period_two_folds_at(q))}
              for q in result.grid(grid)]
     return {
         "model": result.model, "parameter": name, "range": [result.value_min, result.value_max],

@@ -59,9 +59,11 @@ def main() -> None:
                                      label=("traced: multi-valued" if kind == "fold" else "traced: period-doubled")
                                      if k == 0 else None)
             for curve in traced.curves:
+                second = curve.kind == "fold" and curve.period > 1
                 ax.plot([p.f_hz for p in curve.points], [p.value for p in curve.points],
-                        color="tab:blue" if curve.kind == "fold" else "tab:purple",
-                        ls="-" if curve.kind == "fold" else "--", lw=1.3)
+                        color="tab:orange" if second else "tab:blue" if curve.kind == "fold" else "tab:purple",
+                        ls="-." if second else "-" if curve.kind == "fold" else "--", lw=1.3,
+                        label="fold of the period-2 branch" if second else None)
             for turn in traced.cusps + traced.tongue_tips:
                 ax.plot(turn.f_hz, turn.value, "o" if turn.kind == "cusp" else "s", mfc="none", color="k", ms=7)
             step = (hi - lo) / (count - 1)

@@ -25,10 +25,23 @@ def kappa_boundary(seed_case_1):
 
 def test_curves_found_and_joined_through_their_turning_points(kappa_boundary):
     _, result = kappa_boundary
-    kinds = sorted(c.kind for c in result.curves)
-    assert kinds == ["fold", "period-doubling"]  # both folds on one curve (a cusp), both PDs on one (a tongue)
+    kinds = sorted((c.kind, c.period) for c in result.curves)
+    # both folds on one curve (a cusp), both PDs on one (a tongue), and the fold of the period-2 branch
+    assert kinds == [("fold", 1), ("fold", 2), ("period-doubling", 1)]
     assert len(result.cusps) == 1 and len(result.tongue_tips) == 1
     assert all(c.status == "completed" for c in result.curves)
+
+
+def test_the_fold_of_the_period_doubled_branch_is_traced(kappa_boundary):
+    """At kappa = 0.25 the period-2 branch born at the subcritical period doubling turns at a fold far below
+    it; the traced curve passes through that fold of an independent one-parameter shooting with switching."""
+    model, result = kappa_boundary
+    at = model.with_values({"kappa": 0.25})
+    branches = shooting_response(at, at.omega_from_hz(2000), at.omega_from_hz(3400), max_switches=2)
+    (doubled,) = [b for b in branches if b.nu == 2]
+    folds = sorted(e.f_hz for e in doubled.folds)
+    traced = result.period_two_folds_at(0.25)
+    assert folds and all(min(abs(t - f) / f for t in traced) < 1e-4 for f in folds), (folds, traced)
 
 
 @pytest.mark.parametrize("method", ["shoot", "hb"])

@@ -61,6 +61,7 @@ class Curve:
     turns: tuple[Turn, ...]
     status: str
     message: str
+    period: int = 1    # the orbit's period in excitation periods (2: a fold of a period-doubled branch)
 
     def frequencies_at(self, value: float) -> list[float]:
         """Frequencies [Hz] where the curve crosses a parameter value: cubic Hermite interpolation between its
@@ -98,16 +99,22 @@ class BoundaryResult:
 
     @property
     def cusps(self) -> tuple[Turn, ...]:
-        return tuple(t for c in self.curves if c.kind == "fold" for t in c.turns)
+        return tuple(t for c in self.curves if c.kind == "fold" and c.period == 1 for t in c.turns)
 
     @property
     def tongue_tips(self) -> tuple[Turn, ...]:
         return tuple(t for c in self.curves if c.kind == "period-doubling" for t in c.turns)
 
     def bands_at(self, value: float, kind: str = "fold") -> tuple[tuple[float, float], ...]:
-        """Frequency intervals [Hz] bounded by the curves of ``kind`` at one parameter value, in pairs."""
-        f = sorted(x for c in self.curves if c.kind == kind for x in c.frequencies_at(value))
+        """Frequency intervals [Hz] bounded by the period-1 curves of ``kind`` at one parameter value, in pairs."""
+        f = sorted(x for c in self.curves if c.kind == kind and c.period == 1 for x in c.frequencies_at(value))
         return tuple((f[i], f[i + 1]) for i in range(0, len(f) - 1, 2))
+
+    def period_two_folds_at(self, value: float) -> tuple[float, ...]:
+        """Folds [Hz] of the period-doubled branches at one parameter value: where the branch born at a
+        subcritical period doubling turns, so below it the jumps reach (a sweep's second band)."""
+        return tuple(sorted(x for c in self.curves if c.kind == "fold" and c.period == 2
+                            for x in c.frequencies_at(value)))
 
     def grid(self, count: int = 41) -> np.ndarray:
         return np.linspace(self.value_min, self.value_max, count)
@@ -178,6 +185,23 @@ def boundary(model: Model, parameter: str, value_min: float, value_max: float, o
     shoot_base = ShootingTwoParameter(shooting_for(model, steps, 1, 1), p, index)
     fold_base = fold_base or shoot_base
     curves: list[Curve] = []
+    scale = max(abs(value_min), abs(value_max))
+
+    def trace(kind: str, base, x: np.ndarray, omega: float, value: float, start_hz: float, period: int,
+              traced_by: str) -> None:
+        y0 = np.concatenate([x, [omega]])
+        curve = BifurcationCurve(base, kind, y0, value)
+        points, events, status, message = _trace(curve, y0, value, value_min, value_max, max_steps, progress)
+        pts = tuple(CurvePoint(model.hz_from_omega(pt.x[-1]), float(pt.x[-1]), float(pt.lam),
+                               _slope(model, pt.tangent, scale)) for pt in points)
+        turns = tuple(Turn("cusp" if kind == "fold" else "tongue tip", model.hz_from_omega(e.point.x[-1]),
+                           float(e.point.x[-1]), float(e.point.lam), e.located)
+                      for e in events if e.kind == "fold")
+        curves.append(Curve(kind, traced_by, start_hz, pts, turns, status, message, period))
+
+    def known(kind: str, period: int, f_hz: float, value: float) -> bool:
+        return any(c.kind == kind and c.period == period and _near_curve(c, f_hz, value, 1e-3) for c in curves)
+
     response = None
     # Seeds: the starting value, then the ends of the range, for curves that never reach the starting value.
     for value in (start, value_min, value_max):
@@ -187,22 +211,18 @@ def boundary(model: Model, parameter: str, value_min: float, value_max: float, o
         for kind in ("fold", "period-doubling"):
             base = fold_base if kind == "fold" else shoot_base
             for event in [e for e in seed.events if e.kind == kind and e.located]:
-                if any(c.kind == kind and _near_curve(c, event.f_hz, value, 1e-3) for c in curves):
+                if known(kind, 1, event.f_hz, value):
                     continue  # on a curve traced already (from another seed, through a cusp or tongue tip)
                 x = event.x
                 if kind == "period-doubling" and method == "hb":  # the HB orbit as a shooting start
                     x = harmonic_balance(model, harmonics).states_at(event.x, event.omega, np.zeros(1))[0]
-                y0 = np.concatenate([x, [event.omega]])
-                curve = BifurcationCurve(base, kind, y0, value)
-                points, events, status, message = _trace(curve, y0, value, value_min, value_max, max_steps,
-                                                         progress)
-                scale = max(abs(value_min), abs(value_max))
-                pts = tuple(CurvePoint(model.hz_from_omega(pt.x[-1]), float(pt.x[-1]), float(pt.lam),
-                                       _slope(model, pt.tangent, scale)) for pt in points)
-                turns = tuple(Turn("cusp" if kind == "fold" else "tongue tip", model.hz_from_omega(e.point.x[-1]),
-                                   float(e.point.x[-1]), float(e.point.lam), e.located)
-                              for e in events if e.kind == "fold")
-                curves.append(Curve(kind, method if kind == "fold" else "shoot", event.f_hz, pts, turns, status,
-                                    message))
+                trace(kind, base, x, event.omega, value, event.f_hz, 1, method if kind == "fold" else "shoot")
+    # The period-doubled branches born at the starting value's period doublings, and the curves of their folds.
+    if any(e.kind == "period-doubling" for e in response.events):
+        doubled = ShootingTwoParameter(shooting_for(model, steps, 1, 2), p, index)
+        branches = shooting_response(model, omega_min, omega_max, steps=steps, max_switches=2, progress=progress)
+        for branch in (b for b in branches[1:] if b.nu == 2):
+            for event in (e for e in branch.folds if e.located and not known("fold", 2, e.f_hz, start)):
+                trace("fold", doubled, event.x, event.omega, start, event.f_hz, 2, "shoot")
     return BoundaryResult(model.name, parameter, float(value_min), float(value_max), start, method, response,
                           tuple(curves), model.scales()[0])

@@ -19,7 +19,14 @@ exact (AD) Jacobian along the null vector v, w' dJ/dx v = d/de [J(x + e v)' w]
 and likewise for the Omega and q columns. For a backlash force, which is
 piecewise linear, those second derivatives come almost entirely from the
 contact changes moving with x; a difference of the exact Jacobian captures
-them, where second derivatives by AD at the quadrature nodes would not.
+them, where second derivatives by AD at the quadrature nodes would not. The
+residual [R; g] is exact whatever the difference step; only the corrector's
+Jacobian depends on it, so the step follows the accuracy of the base problem's
+Jacobian (its ``difference_step``): 1e-6 for harmonic balance, whose Jacobian is
+exact to rounding, 1e-3 for shooting, whose Jacobian with event location is
+exact to O(h^4) only; a smaller step there turns that error into spikes of the
+second derivatives that stall the corrector (seen on the fold curve of the seed
+model's period-2 branch near grazing, kappa = 0.2176).
 
 A cusp, where two fold curves meet and the multi-valued band is born or dies,
 is a turning point in q of the fold curve: a fold of this continuation.
@@ -61,10 +68,11 @@ class BifurcationCurve:
     """F(y, q) = [R(x, Omega, q); g(x, Omega, q)] = 0 with y = [x; Omega]: the continuation problem of a
     fold (``kind = "fold"``) or period-doubling (``"period-doubling"``) curve in the parameter q."""
 
-    def __init__(self, base: TwoParameterProblem, kind: str, y0: np.ndarray, q0: float, step: float = 1e-6):
+    def __init__(self, base: TwoParameterProblem, kind: str, y0: np.ndarray, q0: float, step: float | None = None):
         if kind not in ("fold", "period-doubling"):
             raise SolveError(f"unknown bifurcation curve '{kind}'")
-        self.base, self.kind, self.step = base, kind, step
+        self.base, self.kind = base, kind
+        self.step = step if step is not None else getattr(base, "difference_step", 1e-6)
         x, omega = np.asarray(y0[:-1], dtype=float), float(y0[-1])
         _, J, _, _ = base.full(x, omega, q0)
         self.c, self.b = null_vectors(base.singular_matrix(J, kind))

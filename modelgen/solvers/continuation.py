@@ -297,11 +297,13 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
     events: list[Event] = []
     ds = settings.ds
     status, message = "max-steps", f"stopped after {settings.max_steps} steps"
+    curvature = None  # (t - t_previous) / ds_previous: a second-order predictor from the last step
     for step in range(settings.max_steps):
         result = None
         chord = c.chord(u, t)
         while ds >= settings.ds_min:
-            result = c.correct(u + ds * t, t, chord)
+            predictor = u + ds * t if curvature is None else u + ds * t + 0.5 * ds**2 * curvature
+            result = c.correct(predictor, t, chord)
             if result is not None:
                 u_new, iterations = result
                 t_new = c.tangent(u_new, t)
@@ -328,6 +330,8 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
         points.append(new_point)
         if hasattr(problem, "accept"):  # a problem with its own state along the branch (bordering vectors)
             problem.accept(new_point.x, new_point.lam)
+        step_length = float(np.linalg.norm(u_new - u))
+        curvature = (t_new - t) / step_length if step_length > 0 else None
         u, t = u_new, t_new
         if progress is not None:
             progress(len(points), new_point.lam)

@@ -504,6 +504,8 @@ class HBProblem:
 class HBTwoParameter:
     """The HB residual as a function of (X, Omega, q) with q = p[index], for bifurcation curves."""
 
+    difference_step = 1e-6  # the Jacobian is exact to rounding
+
     def __init__(self, hb: HarmonicBalance, p: np.ndarray, index: int):
         self.hb, self.p, self.index = hb, np.array(p, dtype=float), int(index)
         self.n = hb.n_unknowns

@@ -178,6 +178,8 @@ def spread_over_segments(shooting: Shooting, x0: np.ndarray, omega: float, p: np
 class ShootingTwoParameter:
     """The shooting residual as a function of (X, Omega, q) with q = p[index], for bifurcation curves."""
 
+    difference_step = 1e-3  # the Jacobian is exact to O(h^4): differences of it need a coarse step
+
     def __init__(self, shooting: Shooting, p: np.ndarray, index: int):
         self.shooting, self.p, self.index = shooting, np.array(p, dtype=float), int(index)
         self.n = shooting.n_unknowns
