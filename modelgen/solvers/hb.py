@@ -238,16 +238,17 @@ class HarmonicBalance:
         step = 2 * np.pi / len(grid)
         a, b = grid[a_idx], grid[a_idx] + step
         fa = S[a_idx, which]
-        cd = np.stack([coeff[:, which].T, (D @ coeff)[:, which].T], axis=2)  # (R, 2H+1, 2): s and ds/dtheta
+        c, dc = coeff[:, which].T, (D @ coeff)[:, which].T    # (R, 2H+1): s and ds/dtheta of each root
         th = a + step * fa / (fa - S[(a_idx + 1) % len(grid), which])
-        positive = fa > 0
+        positive = fa >= 0
         for _ in range(50):
-            f, df = np.einsum("rk,rkj->jr", basis(H, th), cd)
-            left = (f > 0) == positive
+            E = basis(H, th)
+            f, df = (E * c).sum(axis=1), (E * dc).sum(axis=1)
+            left = (f >= 0) == positive
             a = np.where(left, th, a)
             b = np.where(left, b, th)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                new = th - f / df
+            usable = df != 0
+            new = np.where(usable, th - f / np.where(usable, df, 1.0), 0.5 * (a + b))
             outside = ~((new >= a) & (new <= b))  # Newton left the bracket: bisect instead
             new[outside] = 0.5 * (a[outside] + b[outside])
             converged = np.max(np.abs(new - th)) < 1e-7
@@ -424,8 +425,10 @@ class HarmonicBalance:
 
 
 def _brackets(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Grid intervals (index of the left end, cyclic) over which each column of S changes sign."""
-    return np.nonzero(np.sign(S) != np.sign(np.roll(S, -1, axis=0)))
+    """Grid intervals (index of the left end, cyclic) over which each column of S changes sign (zero counts as
+    positive, consistently with the refinement)."""
+    positive = S >= 0
+    return np.nonzero(positive != np.roll(positive, -1, axis=0))
 
 
 def _sorted_roots(theta: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
