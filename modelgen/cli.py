@@ -185,7 +185,7 @@ def _emit(args, data: dict, text: str) -> None:
 
 
 def cmd_models(args) -> int:
-    from .symbolic.models import BUILTIN
+    from .catalog import BUILTIN
 
     data = {"models": [{"name": d.name, "summary": d.summary} for d in BUILTIN.values()]}
     text = "\n".join(f"{d.name:<22} {d.summary}" for d in BUILTIN.values())
