@@ -43,6 +43,7 @@ import numpy as np
 from ..errors import BuildError, SolveError
 from .casadi_model import CasadiModel
 from .codegen import TEMPLATE_DIR, cached_library, compile_source, compiler_or_warn, generate_c
+from .roots import illinois_update, secant
 
 BATCH_RHS, BATCH_JAC, BATCH_FWD, BATCH_OUTPUTS, BATCH_SWITCH, BATCH_SWITCH_JAC, BATCH_JAC_MODE, BATCH_RHS_MODE = range(8)
 ROLES = ("coef", "coef_dir", "step", "step_var", "step_mode", "step_mode_var", "switch", "switch_jac", "switch_dir",
@@ -548,22 +549,11 @@ def _illinois(F, fa: float, fb: float, a: float = 0.0, b: float = 1.0):
     """Bracketing root of F on (a, b] with F(a) = fa, F(b) = fb of opposite signs: (new-side end, old-side end)."""
     side = 0
     for _ in range(200):
-        th = (fb * a - fa * b) / (fb - fa)
-        if not a < th < b:
-            th = 0.5 * (a + b)
+        th = secant(a, fa, b, fb)
         ft = F(th)
         if not np.isfinite(ft):
             return None, None
-        if ft == 0 or (ft > 0) == (fb > 0):
-            b, fb = th, ft
-            if side == -1:
-                fa /= 2
-            side = -1
-        else:
-            a, fa = th, ft
-            if side == 1:
-                fb /= 2
-            side = 1
+        a, fa, b, fb, side = illinois_update(a, fa, b, fb, th, ft, side)
         if b - a <= 1e-13 or fb == 0:
             return b, a
     return None, None

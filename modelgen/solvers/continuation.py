@@ -33,6 +33,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ..errors import SolveError
+from ..numeric.roots import illinois_update, secant
 
 
 class Problem(Protocol):
@@ -422,9 +423,7 @@ def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor,
     best = after
     side = 0
     for _ in range(60):
-        s = b - f_b * (b - a) / (f_b - f_a) if f_b != f_a else 0.5 * (a + b)
-        if not a < s < b:
-            s = 0.5 * (a + b)
+        s = secant(a, f_a, b, f_b)
         result = c.correct(u + s * t, t, chord)
         if result is None:
             return best, False
@@ -436,14 +435,5 @@ def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor,
         best = point
         if abs(b - a) < c.settings.locate_tol * max(ds, 1e-12) or f_s == 0:
             break
-        if np.sign(f_s) == np.sign(f_b):
-            b, f_b = s, f_s
-            if side == -1:
-                f_a /= 2
-            side = -1
-        else:
-            a, f_a = s, f_s
-            if side == 1:
-                f_b /= 2
-            side = 1
+        a, f_a, b, f_b, side = illinois_update(a, f_a, b, f_b, s, f_s, side)
     return best, True
