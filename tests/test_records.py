@@ -66,8 +66,9 @@ def test_interrupted_and_resumed_from_its_json_record_is_the_uninterrupted_branc
     assert all(e.after_index < k for e in stopped.events)
     restored = branch_from_record(json.loads(json.dumps(branch_record(stopped))))
     _assert_same(restored, stopped)
-    assert restored.next_ds == stopped.next_ds
-    np.testing.assert_array_equal(restored.last_u, stopped.last_u)
+    assert restored.state.ds == stopped.state.ds
+    np.testing.assert_array_equal(restored.state.u, stopped.state.u)
+    np.testing.assert_array_equal(restored.state.curvature, stopped.state.curvature)
     _assert_same(_trace(resume=restored), reference)
 
 

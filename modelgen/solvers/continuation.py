@@ -34,6 +34,7 @@ from threadpoolctl import threadpool_limits
 
 from .. import interrupt
 from ..errors import SolveError
+from ..numeric.roots import illinois_update, secant
 
 
 class Problem(Protocol):
@@ -104,14 +105,22 @@ class Event:
 
 
 @dataclass(frozen=True)
+class DriverState:
+    """What the driver holds between two steps besides the last point: the point as it holds it (scaled lam),
+    the step it tries next and the curvature of the last step (the second-order predictor)."""
+
+    u: np.ndarray
+    ds: float
+    curvature: np.ndarray | None
+
+
+@dataclass(frozen=True)
 class Branch:
     points: tuple[Point, ...]
     events: tuple[Event, ...]
     status: str  # "completed", "max-steps", "stalled", "newton-failed", "interrupted"
     message: str
-    # where a resumed run goes on: the step the driver would have tried next, the last point as it held it
-    next_ds: float | None = None
-    last_u: np.ndarray | None = field(default=None, repr=False)
+    state: "DriverState | None" = field(default=None, repr=False, compare=False)  # where a resumed run goes on
 
     @property
     def ok(self) -> bool:
@@ -296,14 +305,16 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
         return resume
     c = _Corrector(problem, settings)
     if resume is not None:
-        points = list(resume.points)
-        events = list(resume.events)
-        last = points[-1]
-        u = resume.last_u if resume.last_u is not None else c.scaled(last.x, last.lam)
-        t, ds = last.tangent, float(resume.next_ds or settings.ds)
+        if resume.state is None or hasattr(problem, "accept"):
+            raise SolveError("this branch cannot be resumed: it has no driver state, or its problem keeps "
+                             "a state of its own along the branch")
+        points, events = list(resume.points), list(resume.events)
+        u, t = resume.state.u, points[-1].tangent
+        ds, curvature = resume.state.ds, resume.state.curvature
     else:
         points, events, (u, t), ds = [], [], _start(c, x0, lam0, settings, direction, start_tangent), settings.ds
         points.append(_point(c, u, t, 0, monitor))
+        curvature = None  # (t - t_previous) / ds_previous: a second-order predictor from the last step
     interrupt.keep()
     status, message = "max-steps", f"stopped after {settings.max_steps} steps"
     for _ in range(len(points) - 1, settings.max_steps):
@@ -314,7 +325,8 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
         result = None
         chord = c.chord(u, t)
         while ds >= settings.ds_min:
-            result = c.correct(u + ds * t, t, chord)
+            predictor = u + ds * t if curvature is None else u + ds * t + 0.5 * ds**2 * curvature
+            result = c.correct(predictor, t, chord)
             if result is not None:
                 u_new, iterations = result
                 t_new = c.tangent(u_new, t)
@@ -339,6 +351,10 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
         new_events = _unique_kinds([_known_branch_point(e, settings) for e in new_events])
         events += new_events
         points.append(new_point)
+        if hasattr(problem, "accept"):  # a problem with its own state along the branch (bordering vectors)
+            problem.accept(new_point.x, new_point.lam)
+        step_length = float(np.linalg.norm(u_new - u))
+        curvature = (t_new - t) / step_length if step_length > 0 else None
         u, t = u_new, t_new
         if progress is not None:
             progress(len(points), new_point.lam)
@@ -354,7 +370,7 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
             break
         factor = np.clip(settings.target_iterations / max(iterations, 1), 0.5, 2.0)
         ds = float(np.clip(ds * factor, settings.ds_min, settings.ds_max))
-    return Branch(tuple(points), tuple(events), status, message, ds, u)
+    return Branch(tuple(points), tuple(events), status, message, DriverState(u, ds, curvature))
 
 
 def _start(c: _Corrector, x0, lam0: float, settings: Settings, direction: int, start_tangent) -> tuple:
@@ -443,9 +459,7 @@ def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor,
     best = after
     side = 0
     for _ in range(60):
-        s = b - f_b * (b - a) / (f_b - f_a) if f_b != f_a else 0.5 * (a + b)
-        if not a < s < b:
-            s = 0.5 * (a + b)
+        s = secant(a, f_a, b, f_b)
         result = c.correct(u + s * t, t, chord)
         if result is None:
             return best, False
@@ -457,14 +471,5 @@ def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor,
         best = point
         if abs(b - a) < c.settings.locate_tol * max(ds, 1e-12) or f_s == 0:
             break
-        if np.sign(f_s) == np.sign(f_b):
-            b, f_b = s, f_s
-            if side == -1:
-                f_a /= 2
-            side = -1
-        else:
-            a, f_a = s, f_s
-            if side == 1:
-                f_b /= 2
-            side = 1
+        a, f_a, b, f_b, side = illinois_update(a, f_a, b, f_b, s, f_s, side)
     return best, True

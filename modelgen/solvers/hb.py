@@ -306,16 +306,17 @@ class HarmonicBalance:
         step = 2 * np.pi / len(grid)
         a, b = grid[a_idx], grid[a_idx] + step
         fa = S[a_idx, which]
-        cd = np.stack([coeff[:, which].T, (D @ coeff)[:, which].T], axis=2)  # (R, 2H+1, 2): s and ds/dtheta
+        c, dc = coeff[:, which].T, (D @ coeff)[:, which].T    # (R, 2H+1): s and ds/dtheta of each root
         th = a + step * fa / (fa - S[(a_idx + 1) % len(grid), which])
-        positive = fa > 0
+        positive = fa >= 0
         for _ in range(50):
-            f, df = np.einsum("rk,rkj->jr", basis(H, th), cd)
-            left = (f > 0) == positive
+            E = basis(H, th)
+            f, df = (E * c).sum(axis=1), (E * dc).sum(axis=1)
+            left = (f >= 0) == positive
             a = np.where(left, th, a)
             b = np.where(left, b, th)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                new = th - f / df
+            usable = df != 0
+            new = np.where(usable, th - f / np.where(usable, df, 1.0), 0.5 * (a + b))
             outside = ~((new >= a) & (new <= b))  # Newton left the bracket: bisect instead
             new[outside] = 0.5 * (a[outside] + b[outside])
             converged = np.max(np.abs(new - th)) < 1e-7
@@ -369,6 +370,11 @@ class HarmonicBalance:
 
     def jacobians(self, X, omega: float, p, parameter: int | None = None):
         """R, dR/dX and dR/dlam with lam = Omega (``parameter`` None) or p[parameter]."""
+        R, JX, (Jl,) = self.jacobian_columns(X, omega, p, (parameter,))
+        return R, JX, Jl
+
+    def jacobian_columns(self, X, omega: float, p, parameters) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        """R, dR/dX and dR/dlam for each lam in ``parameters`` (None: Omega, an int: that entry of p), one pass."""
         C, w, quad, E, ED, states, tau, P = self._nodes(X, omega, p)
         n = self.n_dof
         p = self._p(omega, p)
@@ -376,19 +382,25 @@ class HarmonicBalance:
         R = (w**2 * (self._cache["D2"] @ C) - P @ g).T.ravel()
         J = self.kernel.batch(BATCH_JAC, tau, states, p)
         JX = -self._projected(J[:, n:, :n], J[:, n:, n:], P, E, ED, w) + w**2 * self._cache["KD2"]
-        dp = np.zeros(len(p))
-        if parameter is None:
-            dp[0] = 1.0
-            rate = np.hstack([np.zeros((len(tau), n)), ED @ C / self.nu])
-            f_l = self.kernel.batch(BATCH_FWD, tau, states, p, -tau / omega, rate, dp)[:, n:]
-            Jl = (2 * w / self.nu * (self._cache["D2"] @ C) - P @ f_l).T.ravel()
-        else:
-            dp[parameter] = 1.0
-            f_l = self.kernel.batch(BATCH_FWD, tau, states, p, np.zeros(len(tau)), np.zeros_like(states), dp)[:, n:]
-            Jl = (-(P @ f_l)).T.ravel()
+        columns = []
+        for parameter in parameters:
+            dp = np.zeros(len(p))
+            if parameter is None:
+                dp[0] = 1.0
+                rate = np.hstack([np.zeros((len(tau), n)), ED @ C / self.nu])
+                f_l = self.kernel.batch(BATCH_FWD, tau, states, p, -tau / omega, rate, dp)[:, n:]
+                Jl = (2 * w / self.nu * (self._cache["D2"] @ C) - P @ f_l).T.ravel()
+            else:
+                dp[parameter] = 1.0
+                f_l = self.kernel.batch(BATCH_FWD, tau, states, p, np.zeros(len(tau)), np.zeros_like(states),
+                                        dp)[:, n:]
+                Jl = (-(P @ f_l)).T.ravel()
+            if self.model.discontinuous and len(quad.crossings):
+                JX_b, Jl = self._boundary_terms(C, w, omega, p, quad, JX, Jl, parameter)
+            columns.append(Jl)
         if self.model.discontinuous and len(quad.crossings):
-            JX, Jl = self._boundary_terms(C, w, omega, p, quad, JX, Jl, parameter)
-        return R, JX, Jl
+            JX = JX_b
+        return R, JX, columns
 
     def _projected(self, gy, gv, P, E, ED, w) -> np.ndarray:
         """sum_j P_kj (gy_j,iq E_jl + w gv_j,iq (E D)_jl) as the (n m, n m) matrix with rows (i, k), columns (q, l).
@@ -481,8 +493,10 @@ class HarmonicBalance:
 
 
 def _brackets(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Grid intervals (index of the left end, cyclic) over which each column of S changes sign."""
-    return np.nonzero(np.sign(S) != np.sign(np.roll(S, -1, axis=0)))
+    """Grid intervals (index of the left end, cyclic) over which each column of S changes sign (zero counts as
+    positive, consistently with the refinement)."""
+    positive = S >= 0
+    return np.nonzero(positive != np.roll(positive, -1, axis=0))
 
 
 def _sorted_roots(theta: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -556,3 +570,31 @@ class HBProblem:
     def multipliers(self, x, lam) -> np.ndarray:
         omega, p = self._args(lam)
         return self.hb.multipliers(x, omega, p)
+
+
+class HBTwoParameter:
+    """The HB residual as a function of (X, Omega, q) with q = p[index], for bifurcation curves."""
+
+    difference_step = 1e-6  # the Jacobian is exact to rounding
+
+    def __init__(self, hb: HarmonicBalance, p: np.ndarray, index: int):
+        self.hb, self.p, self.index = hb, np.array(p, dtype=float), int(index)
+        self.n = hb.n_unknowns
+
+    def _p(self, omega: float, q: float) -> np.ndarray:
+        p = self.p.copy()
+        p[0], p[self.index] = omega, q
+        return p
+
+    def residual(self, x, omega, q):
+        return self.hb.residual(x, omega, self._p(omega, q))
+
+    def full(self, x, omega, q):
+        R, J, (R_omega, R_q) = self.hb.jacobian_columns(x, omega, self._p(omega, q), (None, self.index))
+        return R, J, R_omega, R_q
+
+    def singular_matrix(self, J, kind):
+        if kind != "fold":
+            raise SolveError("period-doubling curves are traced by shooting (harmonic balance has no multiplier -1 "
+                             "in its Jacobian)")
+        return J

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelgenError
-from .continuation import Branch, Event, Point
+from .continuation import Branch, DriverState, Event, Point
 
 
 def _floats(values) -> list[float]:
@@ -36,10 +36,13 @@ def point_from_record(data: dict) -> Point:
 
 
 def branch_record(branch: Branch) -> dict[str, Any]:
-    """Everything the driver needs to go on: points with tangents and multipliers, events, the next step."""
+    """Everything the driver needs to go on: points with tangents and multipliers, events, its state."""
+    state = branch.state
     return {
-        "status": branch.status, "message": branch.message, "next_ds": branch.next_ds,
-        "last_u": None if branch.last_u is None else _floats(branch.last_u),
+        "status": branch.status, "message": branch.message,
+        "state": None if state is None else {
+            "u": _floats(state.u), "ds": float(state.ds),
+            "curvature": None if state.curvature is None else _floats(state.curvature)},
         "points": [point_record(p) for p in branch.points],
         "events": [{"kind": e.kind, "after_index": e.after_index, "located": e.located,
                     "bracket": None if e.bracket is None else [float(b) for b in e.bracket],
@@ -54,9 +57,11 @@ def branch_from_record(data: dict) -> Branch:
         events = tuple(Event(e["kind"], point_from_record(e["point"]), int(e["after_index"]), bool(e["located"]),
                              None if e["bracket"] is None else (float(e["bracket"][0]), float(e["bracket"][1])))
                        for e in data["events"])
-        last_u = None if data["last_u"] is None else np.array(data["last_u"], dtype=float)
-        next_ds = None if data["next_ds"] is None else float(data["next_ds"])
-        branch = Branch(points, events, str(data["status"]), str(data["message"]), next_ds, last_u)
+        state = data["state"]
+        if state is not None:
+            curvature = None if state["curvature"] is None else np.array(state["curvature"], dtype=float)
+            state = DriverState(np.array(state["u"], dtype=float), float(state["ds"]), curvature)
+        branch = Branch(points, events, str(data["status"]), str(data["message"]), state)
     except (KeyError, TypeError, ValueError, IndexError) as exc:
         raise ModelgenError(f"not a continuation record ({type(exc).__name__}: {exc})") from None
     if not points:
