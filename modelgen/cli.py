@@ -205,7 +205,8 @@ def _emit(args, data: dict, text: str) -> None:
 
 # options that say where results go and how they look, not how they are computed
 _PRESENTATION = {"command", "model", "assignments", "parameter_file", "json", "out", "plot", "coordinates",
-                 "measure", "overlay_sweep", "resume", "serial", "argv", "dimensionless"}
+                 "measure", "overlay_sweep", "resume", "serial", "argv", "dimensionless", "csv", "workers",
+                 "scheduler"}
 
 
 def _run_record(args, models) -> dict:
@@ -847,23 +848,33 @@ def cmd_map(args) -> int:
                            describe=lambda value: "grid points done")
     result = parameter_map(args.model, axes, settings, parse_assignments(args.assignments), args.parameter_file,
                            args.workers, args.scheduler, progress=progress)
+    if progress.enabled and result.interrupted:
+        sys.stderr.write("\n")
+    model = _model(args)  # the grid's values are the tasks' own; the model is recorded at the command's values
+    provenance = _provenance(args, [model], model.kernel())
     data = {"model": result.model, "method": settings.method, "workers": result.workers, "seconds": result.seconds,
-            "axes": {a.name: list(a.values) for a in axes},
+            "partial": result.partial, "axes": {a.name: list(a.values) for a in axes},
             "points": [{**{a.name: a.values[i] for a, i in zip(axes, r["index"])},
-                        **{k: v for k, v in r.items() if k != "index"}} for r in result.records]}
+                        **{k: v for k, v in r.items() if k != "index"}} for r in result.records],
+            "provenance": provenance}
     if args.out:
-        data["out"] = str(result.write_netcdf(args.out))
+        data["out"] = str(result.write_netcdf(args.out, provenance))
     if args.csv:
-        data["csv"] = str(result.write_csv(args.csv))
-    if args.plot:
+        data["csv"] = str(result.write_csv(args.csv, provenance))
+    if args.plot and not result.partial:
         from .plots import plot_map
 
         data["plot"] = str(plot_map(result, args.plot))
     names = " x ".join(f"{a.name} ({len(a.values)})" for a in axes)
     lines = [f"model {result.model}: map over {names}, {len(result.records)} tasks by {settings.method} on "
              f"{result.workers} worker(s), {result.seconds:.1f} s"]
+    if result.partial:
+        lines.append(f"partial: {result.partial}" + (" (no plot drawn)" if args.plot else ""))
     for point in data["points"]:
         where = ", ".join(f"{a.name} = {point[a.name]:.6g}" for a in axes)
+        if point["status"] == "not run":
+            lines.append(f"  {where}: not run ({point['error']})")
+            continue
         if point["status"] != "ok":
             lines.append(f"  {where}: FAILED: {point['error']}")
             continue
@@ -874,6 +885,9 @@ def cmd_map(args) -> int:
         if key in data:
             lines.append(f"wrote {data[key]}")
     _emit(args, data, "\n".join(lines))
+    code = _interrupted_exit(result.partial, data.get("out") or data.get("csv"), "grid points", resumable=False)
+    if code is not None:
+        return code
     if result.failed:
         print(f"modelgen: error: {len(result.failed)} of {len(result.records)} tasks failed (listed above); "
               "the others are kept", file=sys.stderr)
@@ -897,7 +911,7 @@ COMMANDS = {
 }
 
 # commands whose finished points a signal does not lose (see modelgen.interrupt)
-KEEPING = ("sweep", "hb", "shoot", "loadshare")
+KEEPING = ("sweep", "hb", "shoot", "loadshare", "map")
 
 
 def main(argv: list[str] | None = None) -> int:

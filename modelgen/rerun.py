@@ -27,8 +27,8 @@ from .errors import ModelgenError
 from .provenance import differences
 from .results import read_result
 
-DROPPED = ("--plot", "--resume", "--overlay-sweep")  # options that take a value
-NOT_RESULTS = {"provenance", "partial", "out", "plot", "continuation"}
+DROPPED = ("--plot", "--resume", "--overlay-sweep", "--csv")  # options that take a value
+NOT_RESULTS = {"provenance", "partial", "out", "csv", "plot", "continuation", "seconds"}  # seconds: timings
 SUMMARIES = {"jumps", "multivalued_bands", "multivalued_bands_hz", "status", "message", "points", "interrupted"}
 
 
@@ -103,6 +103,7 @@ class RerunReport:
 def _command(argv: list[str], suffix: str, directory: Path) -> tuple[list[str], Path | None]:
     """The recorded arguments with plots and resumption dropped and the result sent to a file in ``directory``
     (or to stdout with --json, for a JSON file that was printed rather than written by --out or --resume)."""
+    option = "--csv" if argv[:1] == ["map"] and suffix == ".csv" else "--out"  # a map's CSV has its own option
     result, written = [], suffix != ".json"
     tokens = iter(argv)
     for token in tokens:
@@ -115,7 +116,7 @@ def _command(argv: list[str], suffix: str, directory: Path) -> tuple[list[str], 
         result.append(token)
     if written:
         out = directory / f"rerun{suffix}"
-        return [*result, "--out", str(out)], out
+        return [*result, option, str(out)], out
     return (result if "--json" in result else [*result, "--json"]), None
 
 

@@ -203,7 +203,7 @@ class StoredResult:
 
 
 def read_result(path: str | Path) -> StoredResult:
-    """Read a result file written by modelgen (.json, .csv, .npz); one-line errors for anything else."""
+    """Read a result file written by modelgen (.json, .csv, .npz, a map's .nc); one-line errors for anything else."""
     path = Path(path)
     try:
         if path.suffix == ".json":
@@ -215,11 +215,13 @@ def read_result(path: str | Path) -> StoredResult:
             return _read_csv(path)
         if path.suffix == ".npz":
             return _read_npz(path)
+        if path.suffix == ".nc":
+            return _read_netcdf(path)
     except FileNotFoundError:
         raise ModelgenError(f"{path}: no such file") from None
     except (OSError, ValueError, KeyError, UnicodeDecodeError) as exc:
         raise ModelgenError(f"{path}: not a readable modelgen result ({exc})") from None
-    raise ModelgenError(f"{path}: unknown result format '{path.suffix}' (.json, .csv or .npz)")
+    raise ModelgenError(f"{path}: unknown result format '{path.suffix}' (.json, .csv, .npz or .nc)")
 
 
 def _read_csv(path: Path) -> StoredResult:
@@ -247,6 +249,16 @@ def _read_csv(path: Path) -> StoredResult:
         columns["state"] = [list(v) for v in zip(*states)]
     return StoredResult(path, provenance, header.get("partial"), {"branches": branches, "state_names":
                         [k[len("state_"):] for k in rows[0] if k.startswith("state_")] if rows else []})
+
+
+def _read_netcdf(path: Path) -> StoredResult:
+    """A map's NetCDF file: its variables and coordinates as lists, provenance and partial from its attributes."""
+    import xarray as xr
+
+    with xr.open_dataset(path, engine="h5netcdf") as dataset:
+        data = {name: dataset[name].values.tolist() for name in [*dataset.coords, *dataset.data_vars]}
+        attrs = dict(dataset.attrs)
+    return StoredResult(path, json.loads(attrs.get("provenance", "null")), attrs.get("partial") or None, data)
 
 
 def _read_npz(path: Path) -> StoredResult:

@@ -188,6 +188,34 @@ def test_a_signal_before_the_first_point_ends_in_one_line_and_writes_nothing(tmp
     assert not (tmp_path / "x.json").exists()
 
 
+MAP = ["map", "duffing", "--grid", "gamma=0.05:0.3:10", "--fmin", "0.1", "--fmax", "0.3", "--method", "hb",
+       "--harmonics", "5", "--workers", "2"]
+
+
+@needs_compiler
+def test_map_interrupted_at_a_random_moment_keeps_its_finished_grid_points(tmp_path):
+    from modelgen.analyses.maps import MapSettings, map_tasks, parse_grid, run_task
+    from modelgen.results import read_result
+
+    nc, table = tmp_path / "map.nc", tmp_path / "map.csv"
+    code, out, err, k = interrupted_at_random([*MAP, "--out", str(nc), "--csv", str(table)], tmp_path,
+                                              signal.SIGINT, r"\d+/10 grid", 1, 6)
+    _assert_no_traceback(err)  # the workers ignore Ctrl-C: only the client decides
+    assert code == 130, (k, err[-800:])
+    stored = read_result(nc)
+    assert stored.partial.startswith("interrupted by SIGINT: ")
+    assert stored.provenance["settings"]["command"] == "map" and stored.provenance["models"][0]["name"] == "duffing"
+    assert "# partial: interrupted by SIGINT" in table.read_text()
+    status = stored.data["status"]
+    done = [i for i, s in enumerate(status) if s == "ok"]
+    assert len(done) >= k and set(status) <= {"ok", "not run"} and "not run" in status, status
+    tasks = map_tasks("duffing", [parse_grid("gamma=0.05:0.3:10")], None, None,
+                      MapSettings(0.1, 0.3, method="hb", harmonics=5))
+    for i in done[:2]:  # each finished grid point as its task computes it alone
+        expected = run_task(tasks[i])
+        assert stored.data["fold_hz"][i][:len(expected["fold_hz"])] == expected["fold_hz"]
+
+
 # --------------------------------------------------------------------------- the cache
 
 

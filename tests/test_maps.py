@@ -92,7 +92,8 @@ def test_a_failed_task_is_listed_and_never_loses_the_others(monkeypatch, tmp_pat
     with xr.open_dataset(path, engine="h5netcdf") as back:
         assert np.allclose(back["fold_hz"].values[0], result.records[0]["fold_hz"])
         assert str(back["error"].values[1]) == "this grid point fails on purpose"
-    rows = (result.write_csv(tmp_path / "map.csv")).read_text().splitlines()
+    lines = (result.write_csv(tmp_path / "map.csv")).read_text().splitlines()
+    rows = [line for line in lines if not line.startswith("#")]  # after the title, partial, provenance lines
     assert rows[0].startswith("kappa,status,fold_hz") and len(rows) == 4 and ",failed," in rows[2]
 
 
@@ -116,7 +117,7 @@ def test_a_map_on_a_separately_started_scheduler_and_worker(tmp_path):
         code = main(["map", "double-mesh-helical", "--grid", "kappa=0.19,0.21", "--fmin", "1300", "--fmax", "1500",
                      "--method", "shoot", "--scheduler", address, "--csv", str(out), "--json"])
         assert code == 0
-        rows = out.read_text().splitlines()
+        rows = [line for line in out.read_text().splitlines() if not line.startswith("#")]
         assert len(rows) == 3 and all(",ok," in row for row in rows[1:])
     finally:
         for process in (worker, scheduler):

@@ -94,3 +94,16 @@ def test_shooting_refusal_with_switching_says_what_no_switch_needs(duffing, monk
     monkeypatch.setattr(memory, "available_bytes", lambda: 2 * single)  # the branch fits, period 16 T does not
     with pytest.raises(SolveError, match="--no-switch needs about"):
         shooting_response(duffing, 0.8, 1.2, steps=200_000)
+
+
+def test_a_map_is_refused_when_its_workers_together_cannot_fit(duffing, monkeypatch):
+    from modelgen.analyses.maps import MapSettings, check_memory
+
+    settings = MapSettings(0.1, 0.3, method="hb", harmonics=400)
+    each = hb.memory_estimate(1, 400, hb.default_samples(400), 0, varying=1)
+    monkeypatch.setattr(memory, "available_bytes", lambda: int(1.5 * each))
+    check_memory(duffing, settings, 1)  # one task fits
+    with pytest.raises(SolveError, match="2 hb tasks at once .* use fewer --workers"):
+        check_memory(duffing, settings, 2)
+    with pytest.raises(SolveError, match="at most H ="):
+        check_memory(duffing, MapSettings(0.1, 0.3, method="hb", harmonics=4000), 1)

@@ -13,12 +13,21 @@ the model is derived and compiled once in the client before the tasks start. A
 task that fails is recorded with its reason and never takes the others with
 it; each task is deterministic, so the map does not depend on the number of
 workers. Results go to an ``xarray.Dataset`` (coordinates: the grid
-parameters) written as NetCDF, and to a flat CSV.
+parameters) written as NetCDF, and to a flat CSV, both with their provenance.
+
+A signal (see :mod:`modelgen.interrupt`) stops the map after the task that
+finishes next: the unfinished tasks are cancelled and recorded as "not run",
+the finished ones kept. Local workers ignore SIGINT, so Ctrl-C, which a
+terminal sends to every process of the job, reaches only this process. What
+the tasks need in memory is checked up front, for all local workers at once.
 """
 
 from __future__ import annotations
 
 import csv
+import json
+import signal
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +35,8 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
+from .. import interrupt
+from ..atomic import atomic_file
 from ..errors import ModelgenError, SolveError
 from ..measures import REGIMES
 from ..params import Value
@@ -133,7 +144,7 @@ def _compute(task: MapTask) -> dict:
         response = frequency_response(model, lo, hi, harmonics=s.harmonics)
     else:
         response = shooting_response(model, lo, hi, steps=s.steps_per_period, switch=False)[0]
-    if response.status in ("stalled", "newton-failed"):
+    if response.status in ("stalled", "newton-failed", "interrupted"):
         raise SolveError(f"continuation {response.status}: {response.message}")
     return _from_response(response, nominal, s.probe_hz)
 
@@ -237,13 +248,23 @@ class MapResult:
     records: tuple[dict, ...] = field(repr=False)  # in grid order (C order over the axes)
     workers: int
     seconds: float
+    interrupted: str | None = None  # why a signal stopped the map (its unfinished tasks are "not run")
+
+    @property
+    def partial(self) -> str | None:
+        """Why the map is partial ('interrupted by SIGINT: 5 of 12 grid points done'), None if it is not."""
+        if self.interrupted is None:
+            return None
+        done = sum(r["status"] != "not run" for r in self.records)
+        return f"{self.interrupted}: {done} of {len(self.records)} grid points done"
 
     @property
     def failed(self) -> list[dict]:
-        return [r for r in self.records if r["status"] != "ok"]
+        return [r for r in self.records if r["status"] == "failed"]
 
-    def dataset(self):
-        """The map as an xarray Dataset: coordinates are the grid parameters."""
+    def dataset(self, provenance: dict | None = None):
+        """The map as an xarray Dataset: coordinates are the grid parameters; ``provenance`` (JSON text) and
+        ``partial`` among its attributes."""
         import xarray as xr
 
         shape = tuple(len(a.values) for a in self.axes)
@@ -298,7 +319,8 @@ class MapResult:
                     "regime": list(REGIMES), "probe": np.array(self.settings.probe_hz, dtype=float)},
             attrs={"model": self.model, "method": self.settings.method, "f_min_hz": self.settings.f_min,
                    "f_max_hz": self.settings.f_max, "harmonics": self.settings.harmonics,
-                   "steps_per_period": self.settings.steps_per_period, "workers": self.workers},
+                   "steps_per_period": self.settings.steps_per_period, "workers": self.workers,
+                   "partial": self.partial or "", "provenance": json.dumps(provenance)},
         )
         for r in self.records:  # the seconds of failed tasks too
             ds["seconds"].values[r["index"]] = r["seconds"]
@@ -312,32 +334,30 @@ class MapResult:
                     out[r["index"]][k] = [r["dynamic_factor_at"][f"{f:g}"].get(m, np.nan) for m in meshes]
         return out
 
-    def write_netcdf(self, path: str | Path) -> Path:
+    def write_netcdf(self, path: str | Path, provenance: dict | None = None) -> Path:
         """NetCDF-4 (HDF5) through h5netcdf, written to a temporary name and moved into place."""
-        import os
-        import tempfile
-
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".nc")
-        os.close(fd)
-        try:
-            self.dataset().to_netcdf(tmp, engine="h5netcdf")
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        dataset = self.dataset(provenance)
+        with atomic_file(path) as handle:
+            handle.write(dataset.to_netcdf(engine="h5netcdf"))
         return path
 
-    def write_csv(self, path: str | Path) -> Path:
-        """One row per grid point: the grid values, status, folds, bands, dynamic factors, regime fractions."""
+    def write_csv(self, path: str | Path, provenance: dict | None = None) -> Path:
+        """One row per grid point: the grid values, status, folds, bands, dynamic factors, regime fractions;
+        ``# partial:`` and ``# provenance:`` header lines."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         meshes = sorted({m for r in self.records if r["status"] == "ok" for m in r["dynamic_factor"]})
         header = [a.name for a in self.axes] + ["status", "fold_hz", "period_doubling_hz", "bands_hz"]
         header += [f"dynamic_factor_{m}" for m in meshes] + [f"regime_{g.replace(' ', '_')}" for g in REGIMES]
         header += ["seconds", "error"]
-        with path.open("w", newline="") as handle:
+        with atomic_file(path, "w", newline="") as handle:
+            handle.write(f"# modelgen map of {self.model} by {self.settings.method}: one row per grid point\n")
+            if self.partial:
+                handle.write(f"# partial: {self.partial}\n")
+            if provenance is not None:
+                handle.write(f"# provenance: {json.dumps(provenance)}\n")
             writer = csv.writer(handle)
             writer.writerow(header)
             for r in self.records:
@@ -377,18 +397,22 @@ def map_tasks(reference: str, axes: Sequence[GridAxis], overrides: Mapping[str, 
 def parameter_map(reference: str, axes: Sequence[GridAxis], settings: MapSettings,
                   overrides: Mapping[str, Value] | None = None, parameter_file: str | None = None,
                   workers: int = 2, scheduler: str | None = None, connect_timeout: float = 5.0,
-                  progress: Callable[[int, int, float], None] | None = None, processes: bool = True) -> MapResult:
+                  progress: Callable[[int, int, float], None] | None = None, processes: bool = True,
+                  stop: Callable[[], str | None] = interrupt.reason) -> MapResult:
     """Run every grid point as a Dask task (a local cluster of ``workers`` processes, or ``scheduler``).
 
-    ``processes=False`` runs the local workers as threads of this process (for tests and debugging).
+    ``processes=False`` runs the local workers as threads of this process (for tests and debugging). When
+    ``stop()`` gives a reason the tasks not finished yet are cancelled (see the module docstring).
     """
     start = time.perf_counter()
     tasks = map_tasks(reference, axes, overrides, parameter_file, settings)
     # derive and compile once here: the workers then find the model and its library in the shared cache
     first = load_model(reference, dict(tasks[0].overrides), parameter_file)
     first.kernel()
+    check_memory(first, settings, 1 if scheduler else int(workers))
     client, cluster = _connect(workers, scheduler, connect_timeout, processes)
     records: list[dict | None] = [None] * len(tasks)
+    why = None
     try:
         from distributed import as_completed
 
@@ -403,14 +427,45 @@ def parameter_map(reference: str, axes: Sequence[GridAxis], settings: MapSetting
                 records[i] = {"status": "failed", "error": f"task lost: {type(exc).__name__}: {exc}",
                               "index": tasks[i].index, "seconds": float("nan")}
             done += 1
+            interrupt.keep()
             if progress is not None:
                 progress(done, len(tasks), float(i))
+            why = stop()
+            if why:
+                client.cancel(futures)
+                break
         used = len(client.scheduler_info()["workers"])
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
-    return MapResult(first.name, tuple(axes), settings, tuple(records), used, time.perf_counter() - start)
+    for i, task in enumerate(tasks):
+        if records[i] is None:
+            records[i] = {"status": "not run", "error": why, "index": task.index, "seconds": float("nan")}
+    return MapResult(first.name, tuple(axes), settings, tuple(records), used, time.perf_counter() - start, why)
+
+
+def check_memory(model, settings: MapSettings, concurrent: int) -> None:
+    """Refuse up front a map whose tasks cannot fit in memory: one alone, or ``concurrent`` of them at once
+    (one per local worker)."""
+    from ..memory import format_bytes, require
+    from ..solvers import hb, shooting
+
+    casadi = model.casadi
+    if settings.method == "hb":
+        H, varying = settings.harmonics, hb.varying_entries(casadi)
+        hb.check_discretisation(H, hb.default_samples(max(H, 1)))
+        hb.check_memory(casadi.n_dof, H, hb.default_samples(H), casadi.n_switches, varying=varying)
+        each = hb.memory_estimate(casadi.n_dof, H, hb.default_samples(H), casadi.n_switches, varying=varying)
+    elif settings.method == "shoot":
+        n, n_out = casadi.n_states, len(casadi.outputs)
+        shooting.check_shooting(settings.steps_per_period, 1, 1)
+        shooting.check_memory(n, n_out, settings.steps_per_period, 1, 1)
+        each = shooting.memory_estimate(n, n_out, settings.steps_per_period, 1, 1)
+    else:
+        return  # a sweep keeps a few numbers per frequency, not an orbit
+    require(each * concurrent, f"a map of {concurrent} {settings.method} tasks at once (about "
+            f"{format_bytes(each)} each)", "use fewer --workers")
 
 
 def _connect(workers: int, scheduler: str | None, timeout: float, processes: bool = True):
@@ -424,6 +479,14 @@ def _connect(workers: int, scheduler: str | None, timeout: float, processes: boo
                                 f"({type(exc).__name__})") from None
     if int(workers) != workers or workers < 1:
         raise ModelgenError(f"--workers must be a positive integer, got {workers}")
-    cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=processes, dashboard_address=None,
-                           silence_logs=50)
+    # the worker processes inherit SIGINT ignored: Ctrl-C reaches every process of a terminal's job, and
+    # only this one decides what to keep (a worker that got it would die and lose its task)
+    main = processes and threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=processes,
+                               dashboard_address=None, silence_logs=50)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
     return Client(cluster), cluster
