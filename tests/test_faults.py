@@ -105,19 +105,20 @@ SWEEP = ["sweep", "duffing", "--fmin", "0.05", "--fmax", "0.4", "--n", "300", "-
 
 
 @needs_compiler
-def test_sweep_interrupted_at_a_random_moment_keeps_every_finished_frequency_and_resumes(tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_sweep_interrupted_at_a_random_moment_keeps_every_finished_frequency_and_resumes(tmp_path, signum):
     reference = tmp_path / "reference.csv"
     assert modelgen(*SWEEP, "--out", str(reference), cwd=tmp_path).returncode == 0
     expected = _csv_rows(reference)
 
     part = tmp_path / "part.csv"
-    code, out, err, k = interrupted_at_random([*SWEEP, "--out", str(part)], tmp_path, signal.SIGINT,
+    code, out, err, k = interrupted_at_random([*SWEEP, "--out", str(part)], tmp_path, signum,
                                               r"\d+/300 at", 5, 250)
-    _assert_no_traceback(err)
-    assert code == 130, (k, err[-500:])
+    _assert_no_traceback(err)  # the forked down sweep gets the signal too
+    assert code == 128 + signum, (k, err[-500:])
     assert f"--resume {part}" in err.strip().splitlines()[-1]
-    text = part.read_text()
-    assert "# partial: interrupted by SIGINT" in text and "partial: interrupted by SIGINT" in out
+    text, name = part.read_text(), signal.Signals(signum).name
+    assert f"# partial: interrupted by {name}" in text and f"partial: interrupted by {name}" in out
     rows = _csv_rows(part)
     assert set(rows) == {"up", "down"}
     assert len(rows["up"]) >= k, (k, len(rows["up"]))

@@ -149,10 +149,15 @@ def sweep(maps: PeriodMaps, p, omegas: Sequence[float], x0, settle: int, periods
 
 
 def _sweep_child(connection, stop_event, parent: int, job: dict) -> None:
-    """The down sweep in the forked process: stops between frequencies when the parent asks (or is gone)."""
+    """The down sweep in the forked process: stops between frequencies when the parent asks, is gone, or this
+    process gets SIGTERM (a batch system signals every process of the job)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group; the parent decides
+    terminated: list[int] = []
+    signal.signal(signal.SIGTERM, lambda signum, frame: terminated.append(signum))
 
     def stop() -> str | None:
+        if terminated:
+            return "the down sweep's process got SIGTERM"
         return "stopped by the parent process" if stop_event.is_set() or os.getppid() != parent else None
 
     try:
