@@ -484,8 +484,9 @@ def _connect(workers: int, scheduler: str | None, timeout: float, processes: boo
     main = processes and threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
+        # a dashboard on a free port: None does not turn it off (dask/distributed#8136) and 8787 may be taken
         cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=processes,
-                               dashboard_address=None, silence_logs=50)
+                               dashboard_address=":0", silence_logs=50)
     finally:
         if main:
             signal.signal(signal.SIGINT, previous)
