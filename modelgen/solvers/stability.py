@@ -29,16 +29,19 @@ def _centroids(vectors: np.ndarray, n_dof: int, H: int) -> np.ndarray:
 def hill_exponents(J: np.ndarray, delta1: np.ndarray, n_dof: int, H: int, frequency: float) -> np.ndarray:
     """The 2 n_dof Floquet exponents of (J + lambda Delta_1 + lambda^2) q = 0.
 
-    Candidates are taken in order of eigenvector centring; a candidate that is
-    a harmonic copy (same real part, imaginary part shifted by a multiple of
-    the base frequency) of one already taken is skipped, so every exponent is
-    represented once even where two copies are equally central (multipliers
-    on the negative real axis, as at a period doubling).
+    Candidates are taken in order of eigenvector centring, equally central ones
+    (to 1e-8) in order of |Im lambda|: at low H an eigenvector of a harmonic
+    copy can be as symmetric about harmonic 0 as the exponent's own (a saddle's
+    real exponents and a pair near +-i w, both of centroid 0, at H = 1). A
+    candidate that is a harmonic copy (same real part, imaginary part shifted by
+    a multiple of the base frequency) of one already taken is skipped, so every
+    exponent is represented once even where two copies are equally central
+    (multipliers on the negative real axis, as at a period doubling).
     """
     size = J.shape[0]
     companion = np.block([[np.zeros((size, size)), np.eye(size)], [-J, -delta1]])
     values, vectors = np.linalg.eig(companion)
-    order = np.argsort(np.abs(_centroids(vectors, n_dof, H)))
+    order = np.lexsort((np.abs(values.imag), np.round(np.abs(_centroids(vectors, n_dof, H)), 8)))
     chosen: list[complex] = []
     for index in order:
         candidate = values[index]
