@@ -61,9 +61,13 @@ def test_duffing_h1_folds_match_the_closed_form(duffing_h1):
         omega, A = fsolve(fold_system, guess, xtol=1e-13)
         assert abs(single_harmonic(omega, A)) < 1e-12
         assert fold.omega == pytest.approx(omega, rel=1e-8)
-    # the middle branch between the folds is unstable, the outer ones stable
-    stable = [pt.stable for pt in duffing_h1.points]
-    assert stable[0] and stable[-1] and not all(stable)
+    # unstable exactly on the middle branch, where G falls with A (the closed form's saddles), stable elsewhere
+    eps = 1e-7
+    for pt in duffing_h1.points:
+        A = np.hypot(pt.x[1], pt.x[2])
+        slope = (single_harmonic(pt.omega, A + eps) - single_harmonic(pt.omega, A - eps)) / (2 * eps)
+        assert pt.stable == (slope > 0), (pt.omega, A, slope)
+    assert any(not pt.stable for pt in duffing_h1.points)
     for fold in folds:
         assert fold.max_multiplier == pytest.approx(1.0, abs=1e-6)
 
