@@ -1,4 +1,5 @@
-"""Shooting: Floquet multipliers against SciPy, Mathieu band, Duffing folds against HB, period-doubling cascade."""
+"""Shooting: Floquet multipliers against SciPy, Mathieu band, Duffing folds against HB, period-doubling cascades
+(clearance oscillator against SciPy's multipliers, the seed model's period-2 branch), multiple shooting."""
 
 from __future__ import annotations
 
@@ -13,9 +14,10 @@ from modelgen.analyses.shooting import shooting_for, shooting_response
 from modelgen.solvers.integrate import advance, integrate_adaptive
 from modelgen.solvers.shooting import ShootingProblem, check_shooting, spread_over_segments
 
-from oracles import mathieu_multipliers
+from oracles import clearance_flow, mathieu_multipliers, multiplier_crossing
 
 ZETA, KAPPA, FM = 0.02, 0.3, 2.0
+CASCADE = {"zeta": 0.05, "Fm": 0.2, "Fa": 0.6, "kappa": 0.0}
 
 
 @pytest.fixture(scope="module")
@@ -71,12 +73,24 @@ def test_fold_converges_at_fourth_order_in_the_steps():
 
 
 def test_period_doubling_cascade_with_branch_switching():
-    """Strongly forced clearance oscillator: period 1 -> 2 -> 4; the period-2 orbit is confirmed in the time domain."""
-    model = load_model("clearance-oscillator", {"zeta": 0.05, "Fm": 0.2, "Fa": 0.6, "kappa": 0.0})
+    """Strongly forced clearance oscillator: period 1 -> 2 -> 4. The period doublings of the period-1 and
+    period-2 branches are where the multipliers of SciPy's flow (DOP853 with its variational equation, orbits
+    by fsolve) cross -1, found by brentq within 1e-6 of each; the period-2 orbit is confirmed in the time
+    domain."""
+    model = load_model("clearance-oscillator", CASCADE)
     responses = shooting_response(model, 0.7, 1.3, steps=300)
     periods = [r.nu for r in responses]
     assert 2 in periods and 4 in periods
     period2 = next(r for r in responses if r.nu == 2)
+    for response in (responses[0], period2):
+        doublings = [e for e in response.events if e.kind == "period-doubling"]
+        assert doublings and all(e.located for e in doublings)
+        for event in doublings:
+            def flow(x, omega):
+                return clearance_flow(x, omega, response.nu, CASCADE["zeta"], CASCADE["Fm"], CASCADE["Fa"])
+
+            exact = multiplier_crossing(flow, event.omega, event.x[:2], 1e-6, "period-doubling")
+            assert event.omega == pytest.approx(exact, rel=1e-8), (response.nu, event.omega, exact)
     stable = [pt for pt in period2.points if pt.stable]
     assert stable
     pt = stable[len(stable) // 2]
@@ -105,7 +119,7 @@ def test_switched_branch_starts_at_its_period_doubling():
     A full step along the unit Floquet vector used to land far along the new branch (0.008 in Omega and
     4 % in amplitude from the PD at ds_max = 0.1), skipping the period-4 doubling next to the PD.
     """
-    model = load_model("clearance-oscillator", {"zeta": 0.05, "Fm": 0.2, "Fa": 0.6, "kappa": 0.0})
+    model = load_model("clearance-oscillator", CASCADE)
     parent, child = shooting_response(model, 0.7, 1.3, steps=300, ds_max=0.1, max_switches=1)
     pd = next(e for e in parent.events if e.kind == "period-doubling")
     first = child.points[0]
@@ -150,3 +164,38 @@ def test_each_jump_is_one_fold_at_kappa_022():
     assert folds[0] == pytest.approx(1311.82, abs=0.02) and folds[1] == pytest.approx(1411.84, abs=0.02)
     hb = frequency_response(model, model.omega_from_hz(1300), model.omega_from_hz(1420), harmonics=20)
     assert np.allclose(sorted(e.f_hz for e in hb.folds), folds, rtol=2e-6)  # a second method agrees
+
+
+def test_multiple_shooting_finds_the_single_shooting_folds(seed_folds_window):
+    """Four segments of 50 RK4 steps chain into the same period map as one of 200: the same folds and the same
+    stability at every point, by a problem four times the size with its own Jacobian."""
+    model, lo, hi = seed_folds_window
+    single, multiple = (shooting_response(model, lo, hi, segments=s, switch=False, ds_max=0.004)[0] for s in (1, 4))
+    a, b = (sorted(e.f_hz for e in r.folds) for r in (single, multiple))
+    assert len(a) == len(b) == 2 and np.allclose(a, b, rtol=1e-9), (a, b)
+    assert not [e for e in multiple.events if e.kind != "fold"]
+    n = model.casadi.n_states
+    assert all(len(pt.x) == 4 * n for pt in multiple.points)
+    unstable = [pt.f_hz for pt in multiple.points if not pt.stable]
+    assert unstable and all(a[0] - 1e-6 <= f <= a[1] + 1e-6 for f in unstable)  # the middle branch, no other
+
+
+def test_seed_period_two_branch_is_born_and_ends_at_the_period_doublings(seed_case_1):
+    """Case I, 3100-3300 Hz: the branch switched at the first period doubling (near 3193 Hz) is a genuine
+    period-2 orbit of the model's flow, checked with SciPy's DOP853 instead of the shooting's RK4 map (it closes
+    after two excitation periods, not after one), and it ends where it meets its parent again: a branch point
+    at the parent's other period doubling (near 3277 Hz)."""
+    model = seed_case_1
+    parent, child = shooting_response(model, model.omega_from_hz(3100), model.omega_from_hz(3300), max_switches=1)
+    born, other = sorted(e.f_hz for e in parent.events if e.kind == "period-doubling")
+    assert child.nu == 2 and child.points[0].f_hz == pytest.approx(born, rel=1e-8)
+    assert child.message.startswith("reached a branch-point") and child.points[-1].f_hz == pytest.approx(other, rel=1e-8)
+    n = model.casadi.n_states
+    loaded = model.compiled()
+    for pt in child.points[len(child.points) // 4:: len(child.points) // 4][:3]:
+        p = model.casadi.parameter_vector(pt.omega)
+        x0, T = pt.x[:n], 2 * np.pi / pt.omega
+        after = integrate_adaptive(loaded, p, x0, 2 * T, t_eval=[T, 2 * T], rtol=1e-12, atol=1e-12).y.T
+        scale = np.max(np.abs(x0))
+        assert np.max(np.abs(after[1] - x0)) < 1e-8 * scale, pt.f_hz   # closes after two periods
+        assert np.max(np.abs(after[0] - x0)) > 1e-3 * scale, pt.f_hz   # but not after one
