@@ -112,8 +112,9 @@ def periodic_orbit(flow, guess) -> tuple[np.ndarray, np.ndarray]:
 
 def multiplier_crossing(flow_at, omega: float, guess, width: float, kind: str) -> float:
     """The excitation frequency within omega +- width where a Floquet multiplier of the periodic orbit of
-    ``flow_at(x, omega)`` leaves the unit circle: a real one through -1 (``kind`` "period-doubling") or a
-    complex pair (``"neimark-sacker"``), by brentq, the orbit at each trial frequency by fsolve from the last.
+    ``flow_at(x, omega)`` leaves the unit circle: a real one through -1 (``kind`` "period-doubling": the sign
+    change of det(I + M), the product of the 1 + mu) or a complex pair (``"neimark-sacker"``), by brentq, the
+    orbit at each trial frequency by fsolve from the last.
 
     brentq raises if the multiplier does not cross within the bracket, so a bifurcation reported further away
     than ``width`` fails the test that asks."""
@@ -122,12 +123,10 @@ def multiplier_crossing(flow_at, omega: float, guess, width: float, kind: str) -
     def test(w: float) -> float:
         x, monodromy = periodic_orbit(lambda z: flow_at(z, w), state)
         state[:] = x
-        mu = np.linalg.eigvals(monodromy)
-        real = np.abs(mu.imag) < 1e-9
         if kind == "period-doubling":
-            assert np.all(real), f"complex multipliers {mu} at Omega = {w}: no period doubling here"
-            return float(mu.real.min() + 1)
-        assert not np.any(real), f"real multipliers {mu} at Omega = {w}: no Neimark-Sacker point here"
+            return float(np.linalg.det(np.eye(len(x)) + monodromy))
+        mu = np.linalg.eigvals(monodromy)
+        assert np.all(np.abs(mu.imag) > 1e-9), f"real multipliers {mu} at Omega = {w}: no Neimark-Sacker point"
         return float(np.abs(mu).max() - 1)
 
     return brentq(test, omega - width, omega + width, xtol=1e-13)

@@ -1,4 +1,5 @@
-"""Harmonic balance: closed forms (Duffing single-harmonic), Liouville, Hill vs monodromy, time integration."""
+"""Harmonic balance: closed forms (Duffing single-harmonic), Liouville, Hill vs monodromy, time integration,
+period-2 orbits (nu = 2) against SciPy, parameter derivatives, the seed model against shooting."""
 
 from __future__ import annotations
 
@@ -14,6 +15,8 @@ from modelgen.solvers.hb import HBProblem
 from modelgen.solvers.hb import build_harmonic_balance, check_discretisation, fourier_matrices, from_time_series
 from modelgen.solvers.integrate import advance
 from modelgen.solvers.stability import sort_multipliers
+
+from oracles import clearance_flow, multiplier_crossing, periodic_orbit
 
 ZETA, GAMMA, F = 0.05, 0.1, 0.3
 
@@ -115,6 +118,59 @@ def test_large_h_agrees_with_time_integration_on_the_clearance_oscillator():
         assert X[:, 0].max() == pytest.approx(pt.coordinates["x"]["max"], abs=2e-3)
         compared += 1
     assert compared >= 3
+
+
+def test_period_two_orbits_with_nu_2_against_scipy():
+    """Clearance oscillator of the shooting cascade (tests/test_shooting.py), 1.02-1.06: HB in harmonics of
+    Omega/2 traces the period-2 branch. Its orbits are period 2 under SciPy's flow (DOP853: they close after two
+    excitation periods to the truncation error, not after one), and its period doublings (to period 4) are where
+    the multipliers of SciPy's period-2 orbits cross -1 (brentq), to that error (H = 20: 5e-5 in Omega)."""
+    zeta, Fm, Fa = 0.05, 0.2, 0.6
+    model = load_model("clearance-oscillator", {"zeta": zeta, "Fm": Fm, "Fa": Fa, "kappa": 0.0})
+
+    def flow(periods):
+        return lambda x, omega: clearance_flow(x, omega, periods, zeta, Fm, Fa)
+
+    # the start: SciPy's period-2 orbit at Omega = 1.02 (from a state near it), sampled by the model's RK4
+    x0, _ = periodic_orbit(lambda x: flow(2)(x, 1.02), [-1.52, 0.20])
+    _, X, _ = model.period_maps(400, events=True).trajectory(x0, model.casadi.parameter_vector(1.02), periods=2)
+    H = 20
+    response = frequency_response(model, 1.02, 1.06, harmonics=H, nu=2, start=from_time_series(X[:-1], 1, H),
+                                  ds_max=0.003)
+    assert response.status == "completed" and response.nu == 2
+    doublings = [e for e in response.events if e.kind == "period-doubling"]
+    assert len(doublings) == 2 and len(response.events) == 2
+    hb = harmonic_balance(model, H, nu=2)
+    for event in doublings:
+        guess = hb.states_at(event.x, event.omega, np.zeros(1))[0]
+        exact = multiplier_crossing(flow(2), event.omega, guess, 2e-4, "period-doubling")
+        assert event.omega == pytest.approx(exact, rel=1e-4)
+    for pt in response.points[:: len(response.points) // 4]:
+        start = hb.states_at(pt.x, pt.omega, np.zeros(1))[0]
+        assert np.max(np.abs(flow(2)(start, pt.omega)[0] - start)) < 5e-3   # the truncation error of the rates
+        assert np.max(np.abs(flow(1)(start, pt.omega)[0] - start)) > 0.1
+
+
+@pytest.mark.parametrize("name", ["beta_deg", "k_mesh", "k_axial", "w", "T1", "kappa", "zeta", "phase_1"])
+def test_parameter_derivative_matches_finite_differences(seed_case_1, name):
+    """dR/dp, the column of parameter continuation (``hb --param``) and of the fold curves, against central
+    differences of the residual, at unknowns whose mesh deflections cross the backlash four times a period
+    (the split points move with p)."""
+    model = seed_case_1
+    hb = build_harmonic_balance(model.kernel(), 3, 32)
+    X = np.random.default_rng(2).normal(size=hb.n_unknowns) * 0.01
+    X[0], X[1], X[7], X[9] = 1.05, 0.3, 1.05, -0.25   # u1 and u2 oscillate about the contact at |u| = w
+    p = model.casadi.parameter_vector(1.3)
+    assert len(hb.crossings(X, 1.3, p)[0]) == 4
+    index = model.casadi.parameter_names.index(name)
+    _, _, column = hb.jacobians(X, 1.3, p, parameter=index)
+    h = 1e-6 * abs(p[index]) if p[index] else 1e-6
+    up, down = p.copy(), p.copy()
+    up[index] += h
+    down[index] -= h
+    fd = (hb.residual(X, 1.3, up) - hb.residual(X, 1.3, down)) / (2 * h)
+    assert np.max(np.abs(column)) > 0
+    assert np.max(np.abs(column - fd)) < 1e-6 * np.max(np.abs(column))
 
 
 def test_fourier_round_trip():
