@@ -1,4 +1,5 @@
-"""Continuation driver: turning points, bifurcation location against independent computations, loud failure."""
+"""Continuation driver: turning points, bifurcation location against independent computations (period doubling
+at the Mathieu tongue, Neimark-Sacker on the forced van der Pol oscillator), branch points, loud failure."""
 
 from __future__ import annotations
 
@@ -8,10 +9,11 @@ from scipy.optimize import brentq
 
 from modelgen import load_model
 from modelgen.errors import SolveError
-from modelgen.analyses.hb import frequency_response
+from modelgen.analyses.hb import frequency_response, harmonic_balance
+from modelgen.analyses.shooting import shooting_response
 from modelgen.solvers.continuation import Settings, continue_branch
 
-from oracles import mathieu_multipliers
+from oracles import mathieu_multipliers, multiplier_crossing, van_der_pol_flow
 
 ZETA, KAPPA, FM = 0.02, 0.3, 2.0
 
@@ -148,3 +150,56 @@ def test_an_event_that_cannot_be_located_is_marked_with_its_bracket():
     assert lo < 1 - 1e-3 and hi <= 1.0 and abs(fold.point.lam - 1) > 1e-6  # not at the fold, and said so
     located = [e for e in branch.events if e.kind == "fold" and e.located]
     assert located and abs(abs(located[0].point.lam) - 1) < 1e-9  # the other turning point is located
+
+
+VAN_DER_POL = '''
+"""x'' - eps (1 - x^2) x' + x = eps g cos(Omega t): the damping is a negative Rayleigh dissipation."""
+import sympy as sp
+from modelgen import LagrangianSpec
+from modelgen.symbolic.derive import OMEGA, TIME
+
+x, x_dot = sp.symbols("x x_dot", real=True)
+eps, g = sp.symbols("eps g", real=True)
+MODEL = LagrangianSpec(
+    name="forced-van-der-pol", time=TIME, omega=OMEGA, coordinates=(x,), velocities=(x_dot,),
+    kinetic=x_dot**2 / 2, potential=x**2 / 2, dissipation=-eps * (1 - x**2) * x_dot**2 / 2,
+    forces=(eps * g * sp.cos(OMEGA * TIME),), parameters=(eps, g), parameter_values={"eps": 0.1, "g": 2.0},
+)
+'''
+
+
+@pytest.fixture(scope="module")
+def van_der_pol(tmp_path_factory):
+    path = tmp_path_factory.mktemp("user-model") / "van_der_pol.py"
+    path.write_text(VAN_DER_POL)
+    return load_model(str(path))
+
+
+@pytest.mark.parametrize("method", ["shoot", "hb"])
+@pytest.mark.parametrize("direction, lo, hi", [("up", 1.0, 1.15), ("down", 0.85, 1.0)])
+def test_torus_birth_of_the_forced_van_der_pol_oscillator(van_der_pol, method, direction, lo, hi):
+    """eps = 0.1, g = 2 (a user .py Lagrangian): the entrained orbit of Omega = 1 loses stability on each side
+    through one Neimark-Sacker point, where SciPy's multipliers (DOP853 flow, orbit by fsolve) leave the unit
+    circle as a complex pair (brentq). Averaging (x = r cos(Omega t - phi), detuning s = (Omega^2 - 1)/(eps
+    Omega)) puts the torus birth where r^2 = 2 with g^2 / Omega^2 = 2 (1/4 + s^2), |s| > 1/2, up to O(eps^2)."""
+    eps, g = 0.1, 2.0
+    if method == "shoot":
+        (response,) = shooting_response(van_der_pol, lo, hi, direction=direction, switch=False, ds_max=0.01)
+    else:
+        response = frequency_response(van_der_pol, lo, hi, harmonics=7, direction=direction, ds_max=0.01)
+    assert response.status == "completed"
+    (event,) = response.events
+    assert event.kind == "neimark-sacker" and event.located
+    x0 = event.x[:2] if method == "shoot" else harmonic_balance(van_der_pol, 7).states_at(event.x, event.omega,
+                                                                                           np.zeros(1))[0]
+    exact = multiplier_crossing(lambda x, w: van_der_pol_flow(x, w, eps, g), event.omega, x0, 1e-4,
+                                "neimark-sacker")
+    assert event.omega == pytest.approx(exact, rel=1e-6 if method == "shoot" else 1e-5)
+
+    def averaging(omega):
+        return 2 * (0.25 + ((omega**2 - 1) / (eps * omega)) ** 2) - g**2 / omega**2
+
+    assert event.omega == pytest.approx(brentq(averaging, lo, hi), abs=eps**2 / 2)
+    assert event.coordinates["x"]["amplitude"] == pytest.approx(np.sqrt(2), rel=eps**2 / 2)
+    assert all(pt.stable == (abs(pt.omega - 1) < abs(event.omega - 1)) for pt in response.points
+               if abs(pt.omega - event.omega) > 1e-3)
