@@ -27,7 +27,7 @@ from ..solvers.bifurcation import BifurcationCurve
 from ..solvers.continuation import Branch, Settings, continue_branch
 from ..solvers.hb import HBTwoParameter
 from ..solvers.shooting import ShootingTwoParameter
-from .hb import frequency_response, harmonic_balance
+from .hb import frequency_response, harmonic_balance, time_scale
 from .shooting import shooting_for, shooting_response
 
 METHODS = ("hb", "shoot")
@@ -130,6 +130,9 @@ def _check_range(model: Model, name: str, value_min: float, value_max: float) ->
     for value in (value_min, value_max):
         parameter.parse(value)  # the model's valid range: a one-line ParameterError outside it
     index = names.index(name)
+    if time_scale(model, index) is not None:
+        raise SolveError(f"{name} sets the time scale omega_h, and the curves are traced in the scaled frequency: "
+                         f"their frequencies in Hz would be wrong; map {name} instead (modelgen map)")
     start = float(model.casadi.parameter_defaults[index])
     if not value_min <= start <= value_max:
         raise SolveError(f"the starting value {name} = {start:g} lies outside [{value_min:g}, {value_max:g}]; "

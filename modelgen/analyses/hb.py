@@ -79,7 +79,9 @@ def parameter_response(model: Model, name: str, value_min: float, value_max: flo
                        ds_max: float = 0.03, max_steps: int = 5000, stability: bool = True,
                        progress=None, compiled: bool = True, stability_method: str = "monodromy",
                        resume: Branch | None = None) -> FrequencyResponse:
-    """HB branch in one named parameter at a fixed scaled excitation frequency (``resume``: as above)."""
+    """HB branch in one named parameter at a fixed excitation frequency (``omega`` scaled by the model's time
+    scale at its values; a parameter that changes the time scale keeps the physical frequency, not the scaled
+    one). ``resume``: as above."""
     names = model.casadi.parameter_names
     if name not in names[1:]:
         raise SolveError(f"'{name}' is not a numeric parameter of {model.name} (have {', '.join(names[1:])})")
@@ -88,17 +90,33 @@ def parameter_response(model: Model, name: str, value_min: float, value_max: flo
     index = names.index(name)
     hb = harmonic_balance(model, harmonics, samples, nu, compiled, stability_method)
     p = model.casadi.parameter_vector(omega, {name: value_min})
+    scale_of = time_scale(model, index)
+    problem = HBProblem(hb, p, index, scale_of, omega * model.scales()[0] if scale_of else None)
     scale = max(abs(value_min), abs(value_max))
     x0 = None
     if resume is None:  # start from the steady state of the model at value_min
         start_model = model.with_values({name: value_min})
-        x0 = starting_guess(start_model, harmonic_balance(start_model, harmonics, samples, nu, compiled), omega, p)
-    problem = HBProblem(hb, p, index)
+        start_omega, p_start = problem.arguments(value_min)
+        x0 = starting_guess(start_model, harmonic_balance(start_model, harmonics, samples, nu, compiled),
+                            start_omega, p_start)
     settings = Settings(lam_min=value_min, lam_max=value_max, ds=min(ds, ds_max), ds_max=ds_max, max_steps=max_steps,
                         lam_scale=scale)
     branch = continue_branch(problem, x0, value_min, settings, 1, problem.multipliers if stability else None,
                              progress, resume=resume)
     return _package(model, hb, branch, p, index)
+
+
+def time_scale(model: Model, index: int):
+    """p -> (omega_h(p), d omega_h / d p[index]) if the time scale depends on that parameter, else None."""
+    import casadi as ca
+
+    functions = model.casadi.functions
+    p = ca.SX.sym("p", len(model.casadi.parameter_names))
+    omega_h = functions[f"{model.casadi.c_name}_scales"](p)[0]
+    if not ca.depends_on(omega_h, p[index]):
+        return None
+    evaluate = ca.Function("time_scale", [p], [omega_h, ca.jacobian(omega_h, p[index])])
+    return lambda q: tuple(float(v) for v in evaluate(q))
 
 
 def _package(model: Model, hb: HarmonicBalance, branch: Branch, p, index) -> FrequencyResponse:

@@ -541,34 +541,52 @@ def build_harmonic_balance(kernel: Kernel, harmonics: int, samples: int | None =
 
 
 class HBProblem:
-    """R(X, lam) = 0 with lam the excitation frequency or one named parameter (Omega fixed)."""
+    """R(X, lam) = 0 with lam the excitation frequency or one named parameter (Omega fixed).
 
-    def __init__(self, hb: HarmonicBalance, p: np.ndarray, parameter_index: int | None = None):
+    A parameter that enters the time scale omega_h (a mesh stiffness, the first gear's inertia or radius) would
+    move the physical frequency at a fixed scaled Omega; with ``time_scale`` (p -> omega_h(p) and its
+    derivative in p[parameter_index]) and ``frequency`` (the physical Omega, rad/s) the scaled Omega follows
+    it, frequency / omega_h(p), and dR/dlam gets the chain-rule term dR/dOmega dOmega/dlam.
+    """
+
+    def __init__(self, hb: HarmonicBalance, p: np.ndarray, parameter_index: int | None = None,
+                 time_scale=None, frequency: float | None = None):
         self.hb, self.p, self.index = hb, np.array(p, dtype=float), parameter_index
+        self.time_scale, self.frequency = time_scale, frequency
+        if time_scale is not None and (parameter_index is None or frequency is None):
+            raise SolveError("a time scale that follows the parameter needs the parameter and the physical frequency")
         self._last = (None, None)  # the corrector, tangent and monitor ask for the same point in turn
 
-    def _args(self, lam: float):
+    def arguments(self, lam: float):
+        """The scaled Omega and the parameter vector at lam."""
         p = self.p.copy()
         if self.index is None:
             return lam, p
         p[self.index] = lam
+        if self.time_scale is not None:
+            p[0] = self.frequency / self.time_scale(p)[0]
         return p[0], p
 
     def residual(self, x, lam):
-        omega, p = self._args(lam)
+        omega, p = self.arguments(lam)
         return self.hb.residual(x, omega, p)
 
     def jacobian(self, x, lam):
         key = (np.asarray(x, dtype=float).tobytes(), float(lam))
         if self._last[0] == key:
             return self._last[1]
-        omega, p = self._args(lam)
-        result = self.hb.jacobians(x, omega, p, self.index)
+        omega, p = self.arguments(lam)
+        if self.time_scale is None:
+            result = self.hb.jacobians(x, omega, p, self.index)
+        else:
+            R, JX, (J_p, J_omega) = self.hb.jacobian_columns(x, omega, p, (self.index, None))
+            omega_h, slope = self.time_scale(p)
+            result = (R, JX, J_p - J_omega * omega * slope / omega_h)
         self._last = (key, result)
         return result
 
     def multipliers(self, x, lam) -> np.ndarray:
-        omega, p = self._args(lam)
+        omega, p = self.arguments(lam)
         return self.hb.multipliers(x, omega, p)
 
 
