@@ -71,6 +71,23 @@ def test_every_traced_point_is_a_bifurcation_of_the_one_parameter_continuation(k
     assert np.allclose(found, expected, rtol=1e-4), (found, expected)
 
 
+def test_folds_of_a_continuation_in_the_parameter_lie_on_the_fold_curve(kappa_boundary, capsys):
+    """``hb --param kappa`` at a fixed 1420 Hz turns at two values of kappa (HB, H = 10); the fold curve traced
+    by shooting in (frequency, kappa), another route to the same points, passes 1420 Hz at both (HB and shooting
+    fold curves agree to 2e-5)."""
+    _, result = kappa_boundary
+    code = main(["hb", "double-mesh-helical", "--param", "kappa", "--pmin", "0.13", "--pmax", "0.3", "--fm", "1420",
+                 "--json"])
+    data = json.loads(capsys.readouterr().out)
+    assert code == 0 and data["parameter"] == "kappa" and data["status"] == "completed"
+    assert all(pt["f_hz"] == pytest.approx(1420, rel=1e-12) for pt in data["branch"])
+    values = sorted(f["parameter_value"] for f in data["folds"])
+    assert len(values) == 2 and 0.13 < values[0] < values[1] < 0.3
+    fold = next(c for c in result.curves if c.kind == "fold" and c.period == 1)
+    for value in values:
+        assert min(abs(f - 1420) for f in fold.frequencies_at(value)) < 2e-5 * 1420, (value, fold.frequencies_at(value))
+
+
 def test_harmonic_balance_and_shooting_curves_agree(kappa_boundary):
     model, shot = kappa_boundary
     hb = boundary(model, "kappa", 0.12, 0.3, model.omega_from_hz(1300), model.omega_from_hz(1500), method="hb")
@@ -106,6 +123,8 @@ def test_bad_input_is_refused(seed_case_1):
         boundary(model, "kappa", 0.3, 0.5, lo, hi)  # the starting value 0.2 is not in the range
     with pytest.raises(ModelgenError, match="zeta"):
         boundary(model, "zeta", -0.1, 0.1, lo, hi)  # negative damping
+    with pytest.raises(ModelgenError, match="time scale"):
+        boundary(model, "k_mesh", 4e8, 6e8, lo, hi)  # the curves' frequencies would follow omega_h
 
 
 def test_cli_boundary_json(tmp_path, capsys):

@@ -9,7 +9,7 @@ from scipy.optimize import fsolve
 
 from modelgen import load_model
 from modelgen.errors import SolveError
-from modelgen.analyses.hb import frequency_response, harmonic_balance
+from modelgen.analyses.hb import frequency_response, harmonic_balance, parameter_response
 from modelgen.analyses.shooting import shooting_response
 from modelgen.solvers.hb import HBProblem
 from modelgen.solvers.hb import build_harmonic_balance, check_discretisation, fourier_matrices, from_time_series
@@ -171,6 +171,21 @@ def test_parameter_derivative_matches_finite_differences(seed_case_1, name):
     fd = (hb.residual(X, 1.3, up) - hb.residual(X, 1.3, down)) / (2 * h)
     assert np.max(np.abs(column)) > 0
     assert np.max(np.abs(column - fd)) < 1e-6 * np.max(np.abs(column))
+
+
+def test_continuation_in_a_parameter_of_the_time_scale_stays_at_its_frequency(seed_case_1):
+    """k_mesh sets omega_h: continued at a fixed scaled Omega, the physical frequency moved with sqrt(k_mesh)
+    while the points were reported at the fixed one. At both folds of the branch in k_mesh at 1420 Hz, a
+    frequency response of the model with that k_mesh (a continuation in the frequency) has a fold at 1420 Hz."""
+    model = seed_case_1
+    response = parameter_response(model, "k_mesh", 4.5e8, 5.5e8, model.omega_from_hz(1420))
+    assert response.status == "completed"
+    folds = [e.parameter for e in response.folds]
+    assert len(folds) == 2 and len(response.events) == 2
+    for value in folds:
+        at = model.with_values({"k_mesh": value})
+        found = [e.f_hz for e in frequency_response(at, at.omega_from_hz(1350), at.omega_from_hz(1480)).folds]
+        assert min(abs(f - 1420) for f in found) < 1e-7 * 1420, (value, found)
 
 
 def test_fourier_round_trip():
