@@ -164,3 +164,20 @@ def sympy_accelerations(model):
         return np.concatenate([x[n:], accel])
 
     return evaluate
+
+
+def duffing_single_harmonic_folds(zeta: float, gamma: float, F: float, omega_min: float, omega_max: float):
+    """Folds of the one-harmonic balance of x'' + 2 zeta x' + x + gamma x^3 = F cos(W t), closed form.
+
+    With u = A^2 and X = 1 - W^2 the amplitude equation is the cubic (3 gamma/4)^2 u^3 + (3 gamma/2) X u^2 +
+    (X^2 + 4 zeta^2 W^2) u - F^2 = 0; the folds are where it has a double root, the zeros of its discriminant
+    in W (found on a grid of 2000 points and refined by brentq)."""
+    def discriminant(omega):
+        X = 1 - omega**2
+        a, b, c, d = (0.75 * gamma) ** 2, 1.5 * gamma * X, X**2 + (2 * zeta * omega) ** 2, -F**2
+        return 18 * a * b * c * d - 4 * b**3 * d + b**2 * c**2 - 4 * a * c**3 - 27 * a**2 * d**2
+
+    grid = np.linspace(omega_min, omega_max, 2000)
+    values = np.array([discriminant(w) for w in grid])
+    changes = np.flatnonzero(np.sign(values[:-1]) != np.sign(values[1:]))
+    return [brentq(discriminant, grid[i], grid[i + 1], xtol=1e-14) for i in changes]

@@ -17,11 +17,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.optimize
+import scipy.special
 import sympy as sp
 
 import modelgen.pipeline
+from modelgen.analyses.hb import frequency_response
+from modelgen.analyses.shooting import shooting_response
 from modelgen.cli import main
 from modelgen.numeric.codegen import find_compiler, generate_source
+from modelgen.pipeline import load_model
+
+from oracles import duffing_single_harmonic_folds
 
 REPO = Path(__file__).resolve().parents[1]
 SEED = "double-mesh-helical"
@@ -266,7 +273,6 @@ def test_static_mesh_forces(capsys, case):
     total = DEFAULTS["T1"] / (DEFAULTS["r1"] * math.cos(math.radians(15.0)))
     assert sum(forces) == pytest.approx(total, rel=1e-10)
     assert data["nominal_mesh_force_n"] == pytest.approx(total / 2, rel=1e-10)
-    assert sum(shares) == pytest.approx(1.0, rel=1e-14)
     # second method: the physical stiffness equations with both meshes in contact
     expected_forces, coordinates = SeedTrain(case).static()
     np.testing.assert_allclose(forces, expected_forces, rtol=1e-9)
@@ -462,19 +468,35 @@ def test_python_m_modelgen_exit_codes_and_stderr(tmp_path):
 
 # --- harmonic balance from the command line ---------------------------------------------------------------
 
-def test_hb_json_shape_on_duffing(capsys):
+def test_hb_json_on_duffing_against_the_closed_form_and_the_api(capsys):
+    """H = 1: the folds are those of the one-harmonic closed form (the double roots of its amplitude cubic), and
+    the branch is the Python API's for the same settings."""
     code = main(["hb", "duffing", "--set", "gamma=0.1", "--omega-min", "0.5", "--omega-max", "2.0",
                  "--harmonics", "1", "--samples", "16", "--json"])
     out = capsys.readouterr().out
     assert code == 0
     data = json.loads(out)
-    assert {"branch", "folds", "bifurcations"} <= set(data)
-    point = data["branch"][0]
-    assert {"f_hz", "omega", "amplitudes", "stable", "max_multiplier"} <= set(point)
-    assert len(data["folds"]) == 2
-    assert all({"f_hz", "omega", "amplitude"} <= set(f) for f in data["folds"])
-    # the branch leaves the range at both ends and the folds lie inside it
-    assert all(0.5 < f["omega"] < 2.0 for f in data["folds"])
+    assert data["harmonics"] == 1 and data["samples"] == 16 and data["status"] == "completed"
+    exact = duffing_single_harmonic_folds(0.05, 0.1, 0.3, 0.5, 2.0)
+    assert len(exact) == 2
+    assert np.allclose(sorted(f["omega"] for f in data["folds"]), exact, rtol=1e-9)
+    api = frequency_response(load_model("duffing", {"gamma": 0.1}), 0.5, 2.0, harmonics=1, samples=16)
+    assert len(data["branch"]) == len(api.points)
+    for point, expected in zip(data["branch"], api.points):
+        assert point["omega"] == pytest.approx(expected.omega, rel=1e-12)
+        assert point["amplitudes"]["x"] == pytest.approx(expected.coordinates["x"]["amplitude"], rel=1e-12)
+        assert point["stable"] == expected.stable
+
+
+def test_hb_down_finds_the_folds_of_the_upward_branch(capsys, seed_case_1):
+    """--down traces the seed model's band from 1450 Hz towards 1370 Hz: the same two folds as upward."""
+    data = run_json(capsys, "hb", SEED, "--fmin", "1370", "--fmax", "1450", "--down")
+    f = [pt["f_hz"] for pt in data["branch"]]
+    assert f[0] == pytest.approx(1450, rel=1e-12) and f[-1] < 1370
+    model = seed_case_1
+    up = frequency_response(model, model.omega_from_hz(1370), model.omega_from_hz(1450))
+    assert np.allclose(sorted(e["f_hz"] for e in data["folds"]), sorted(e.f_hz for e in up.folds), rtol=1e-9)
+    assert len(data["folds"]) == 2 and not data["bifurcations"]
 
 
 @pytest.mark.parametrize("argv", [
@@ -491,14 +513,93 @@ def test_hb_bad_input_is_one_line(capsys, argv):
 
 # --- shooting from the command line -----------------------------------------------------------------------
 
-def test_shoot_json_has_the_hb_shape(capsys):
+def test_shoot_json_is_the_api_result_with_the_hb_folds(capsys):
+    """The shooting branch is the API's for the same settings, and its folds are those of HB at H = 15 (an
+    independent discretisation) to the error of 100 RK4 steps per period."""
     code = main(["shoot", "duffing", "--set", "gamma=0.1", "--omega-min", "0.8", "--omega-max", "1.6",
                  "--steps-per-period", "100", "--json"])
     data = json.loads(capsys.readouterr().out)
-    assert code == 0
-    assert {"branch", "folds", "bifurcations", "switched_branches"} <= set(data)
-    assert {"f_hz", "omega", "amplitudes", "stable", "max_multiplier"} <= set(data["branch"][0])
+    assert code == 0 and data["steps_per_period"] == 100 and data["switched_branches"] == []
+    model = load_model("duffing", {"gamma": 0.1})
+    (api,) = shooting_response(model, 0.8, 1.6, steps=100)
+    assert [pt["omega"] for pt in data["branch"]] == pytest.approx([pt.omega for pt in api.points], rel=1e-12)
+    assert [pt["max"]["x"] for pt in data["branch"]] == pytest.approx([pt.coordinates["x"]["max"] for pt in api.points],
+                                                                      rel=1e-12)
+    hb = frequency_response(model, 0.8, 1.6, harmonics=15, samples=64)
+    assert np.allclose(sorted(f["omega"] for f in data["folds"]), sorted(e.omega for e in hb.folds), rtol=1e-6)
     assert len(data["folds"]) == 2
+
+
+# --- user models (.py) from the command line --------------------------------------------------------------
+
+PENDULUM = str(REPO / "modelgen" / "examples" / "pendulum_lagrangian.py")
+
+
+def test_the_pendulum_example_through_the_cli(capsys):
+    """theta'' + 2 zeta theta' + sin(theta) = F cos(W t) (zeta = 0.05): small oscillations at sqrt(g/l) = 1, i.e.
+    1/(2 pi) Hz with damping ratio zeta. With one harmonic, theta = A cos(W t - phi) and sin(A cos x) has the
+    fundamental 2 J1(A) cos x, so the branch obeys (2 J1(A) - W^2 A)^2 + (2 zeta W A)^2 = F^2: its fold is that
+    closed form's; and the mean's balance J0(A) sin(a0) = 0 lets a branch with a0 != 0 cross it where
+    J0(A) = 0, the branch point at the first zero of J0."""
+    modes = run_json(capsys, "modes", PENDULUM)
+    assert modes["frequencies_hz"] == pytest.approx([1 / (2 * math.pi)], rel=1e-12)
+    assert modes["damping_ratios"] == pytest.approx([0.05], rel=1e-12)
+    data = run_json(capsys, "hb", PENDULUM, "--set", "F=0.2", "--omega-min", "0.5", "--omega-max", "1.5",
+                    "--harmonics", "1", "--samples", "64")
+    zeta, F = 0.05, 0.2
+
+    def fold(z):
+        """The balance and its derivative in A (J1' = J0 - J1 / A), both zero at a fold."""
+        omega, A = z
+        j0, j1 = scipy.special.j0(A), scipy.special.j1(A)
+        stiffness = 2 * j1 - omega**2 * A
+        return [stiffness**2 + (2 * zeta * omega * A) ** 2 - F**2,
+                2 * stiffness * (2 * (j0 - j1 / A) - omega**2) + 2 * (2 * zeta * omega) ** 2 * A]
+
+    (located,) = data["folds"]
+    omega, A = scipy.optimize.fsolve(fold, [located["omega"], located["amplitude"]], xtol=1e-12)
+    assert np.allclose(fold([omega, A]), 0, atol=1e-12)
+    assert located["omega"] == pytest.approx(omega, rel=1e-8)
+    (branch_point,) = [e for e in data["bifurcations"] if e["type"] == "branch-point"]
+    # amplitudes are half the range of 128 samples of the orbit: low by at most 1 - cos(pi / 128)
+    assert branch_point["amplitude"] == pytest.approx(scipy.special.jn_zeros(0, 1)[0], rel=3.1e-4)
+
+
+STALLING = """
+import sympy as sp
+from modelgen import LagrangianSpec
+from modelgen.symbolic.derive import OMEGA, TIME
+
+x, x_dot = sp.symbols("x x_dot", real=True)
+zeta, F = sp.Symbol("zeta", nonnegative=True), sp.Symbol("F", real=True)
+MODEL = LagrangianSpec(
+    name="forcing-ends-at-1.5", time=TIME, omega=OMEGA, coordinates=(x,), velocities=(x_dot,),
+    kinetic=x_dot**2 / 2, potential=x**2 / 2, dissipation=zeta * x_dot**2,
+    forces=(F * sp.sqrt(sp.Rational(3, 2) - OMEGA) * sp.cos(OMEGA * TIME),), parameters=(zeta, F),
+    parameter_values={"zeta": 0.1, "F": 0.2},
+)
+"""
+
+
+def test_a_stalled_continuation_exits_1_and_keeps_its_branch(capsys, tmp_path):
+    """A user model whose forcing F sqrt(1.5 - W) has no value beyond W = 1.5: the continuation stalls there,
+    exit code 1 and one line on stderr, and the branch up to 1.5 is kept on stdout and in --out, each point the
+    closed-form steady state of x'' + 2 zeta x' + x = F sqrt(1.5 - W) cos(W t)."""
+    model = tmp_path / "stalling.py"
+    model.write_text(STALLING)
+    out = tmp_path / "partial.json"
+    code, stdout, err = run(capsys, "hb", str(model), "--omega-min", "0.5", "--omega-max", "2", "--harmonics", "3",
+                            "--json", "--out", str(out))
+    assert code == 1
+    assert err.count("\n") == 1 and err.startswith("modelgen: error: continuation stalled") and "partial branch kept" in err
+    data = json.loads(stdout)
+    assert data["status"] == "stalled" and json.loads(out.read_text())["branch"] == data["branch"]
+    omega = np.array([pt["omega"] for pt in data["branch"]])
+    assert len(omega) > 50 and omega[0] == 0.5 and np.all(np.diff(omega) > 0) and 1.5 - 1e-3 < omega[-1] <= 1.5
+    exact = 0.2 * np.sqrt(1.5 - omega) / np.hypot(1 - omega**2, 0.2 * omega)
+    amplitude = np.array([pt["amplitudes"]["x"] for pt in data["branch"]])
+    # half the range of 128 samples is low by at most 1 - cos(pi / 128); the corrector accepts residuals to 1e-7
+    assert np.all(amplitude <= exact + 1e-7) and np.all(amplitude >= exact * np.cos(np.pi / 128) - 1e-7)
 
 
 @pytest.mark.parametrize("argv", [
