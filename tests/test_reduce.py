@@ -186,8 +186,18 @@ def test_seed_dependency_is_the_hand_derived_one(request, fixture):
 
 
 def test_seed_dependency_equation_text(seed_case_1):
-    text = seed_case_1.reduced.dependencies[0].equation()
-    assert text.startswith(seed_case_1.reduced.dependencies[0].coordinate + " = ")
+    """The printed dependency states the hand relation: its right-hand side, parsed back from the text, gives the
+    dependent coordinate of the paper's definitions from the independent ones at random states."""
+    dependency = seed_case_1.reduced.dependencies[0]
+    lhs, rhs = dependency.equation().split(" = ", 1)
+    assert lhs == dependency.coordinate
+    printed = sp.sympify(rhs)
+    rng = np.random.default_rng(12)
+    for _ in range(5):
+        P = random_seed_parameters(rng)
+        q, _ = random_seed_state(rng, P)
+        s = dict(zip(SEED_ROWS, seed_relative_matrix(P) @ q))
+        assert numeric(printed, {**P, **s}) == pytest.approx(s[lhs], rel=1e-10, abs=1e-16)
 
 
 # --------------------------------------------------------------------------- seed reduced dynamics
