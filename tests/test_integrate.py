@@ -7,6 +7,7 @@ import pytest
 
 from modelgen import load_model
 from modelgen.errors import SolveError
+from modelgen.numeric.codegen import find_compiler
 from modelgen.solvers.integrate import IntegrationError, advance, integrate_adaptive, record, sweep
 from modelgen.solvers.rk4 import build_period_maps, compile_period_maps
 
@@ -84,6 +85,7 @@ def test_seed_model_fixed_step_agrees_with_adaptive_in_contact(seed_case_1):
     assert u1.min() > model.scales()[1]
 
 
+@pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 def test_compiled_and_virtual_machine_period_maps_agree(seed_case_2):
     maps = build_period_maps(seed_case_2.casadi, 100)
     compiled = compile_period_maps(maps)
@@ -129,11 +131,21 @@ def test_too_few_steps_rejected(duffing_model):
 
 
 def test_period_maps_fall_back_to_the_virtual_machine_with_a_warning(monkeypatch, capsys, duffing_model):
+    """Without a compiler the period maps run on CasADi's virtual machine, say so, and still give the flow: DOP853's
+    to the error of 200 RK4 steps, and the compiled maps' result to rounding where there is a compiler (the
+    period maps' VM path; the kernel's Python twin is compared in tests/test_kernel.py)."""
     import modelgen.numeric.codegen as codegen
 
-    monkeypatch.setattr(codegen, "find_compiler", lambda: None)
-    maps = compile_period_maps(build_period_maps(duffing_model.casadi, 40))
-    assert maps.backend == "vm"
-    assert "no C compiler" in capsys.readouterr().err
     p = duffing_model.casadi.parameter_vector(1.0)
-    assert np.all(np.isfinite(maps.period(np.array([0.1, 0.0]), p)))
+    x0 = np.array([0.1, 0.0])
+    maps = build_period_maps(duffing_model.casadi, 200)
+    compiled = compile_period_maps(maps).period(x0, p) if codegen.find_compiler() is not None else None
+    monkeypatch.setattr(codegen, "find_compiler", lambda: None)
+    fallback = compile_period_maps(maps)
+    assert fallback.backend == "vm"
+    assert "no C compiler" in capsys.readouterr().err
+    end = fallback.period(x0, p)
+    reference = integrate_adaptive(duffing_model.vm(), p, x0, 2 * np.pi, rtol=1e-13, atol=1e-15).y[:, -1]
+    assert np.max(np.abs(end - reference)) < 2e-7  # RK4 at 200 steps: 5e-8
+    if compiled is not None:
+        assert np.allclose(end, compiled, rtol=1e-13, atol=1e-15)
