@@ -1,4 +1,5 @@
-"""Continuation driver: turning points, bifurcation location against independent computations, loud failure."""
+"""Continuation driver: turning points, bifurcation location against independent computations (period doubling
+at the Mathieu tongue, Neimark-Sacker on the forced van der Pol oscillator), branch points, loud failure."""
 
 from __future__ import annotations
 
@@ -8,10 +9,11 @@ from scipy.optimize import brentq
 
 from modelgen import load_model
 from modelgen.errors import SolveError
-from modelgen.analyses.hb import frequency_response
+from modelgen.analyses.hb import frequency_response, harmonic_balance
+from modelgen.analyses.shooting import shooting_response
 from modelgen.solvers.continuation import Settings, continue_branch
 
-from oracles import mathieu_multipliers
+from oracles import mathieu_multipliers, multiplier_crossing, van_der_pol_flow
 
 ZETA, KAPPA, FM = 0.02, 0.3, 2.0
 
@@ -99,3 +101,105 @@ def test_failure_is_loud_and_the_partial_branch_is_kept():
 def test_empty_range_is_rejected():
     with pytest.raises(SolveError):
         Settings(1.0, 1.0)
+
+
+class Transcritical:
+    """x (lam - x) = 0: the branches x = 0 and x = lam cross at the origin, a simple branch point."""
+
+    def residual(self, x, lam):
+        return np.array([x[0] * (lam - x[0])])
+
+    def jacobian(self, x, lam):
+        return self.residual(x, lam), np.array([[lam - 2 * x[0]]]), np.array([x[0]])
+
+
+def test_branch_point_from_the_bordered_determinant():
+    branch = continue_branch(Transcritical(), np.array([0.0]), -1.0, Settings(-1, 1, ds=0.07, ds_max=0.07))
+    points = [e for e in branch.events if e.kind == "branch-point"]
+    assert len(points) == 1 and abs(points[0].point.lam) < 1e-9 and points[0].located
+    assert not [e for e in branch.events if e.kind == "fold"]
+
+
+def test_folds_are_not_branch_points():
+    branch = continue_branch(Circle(), np.array([-1.0]), 0.0, Settings(-2, 2, ds=0.05, ds_max=0.1, max_steps=200))
+    assert [e.kind for e in branch.events][:2] == ["fold", "fold"]
+    assert not [e for e in branch.events if e.kind == "branch-point"]
+
+
+class HoleNearFold(Circle):
+    """The circle, with a residual that fails (NaN) just around the turning point at lam = 1 (|x| < 0.01):
+    the steps of size 0.1 pass over the hole, the trial points that locate the fold fall into it."""
+
+    def residual(self, x, lam):
+        if abs(x[0]) < 0.01 and lam > 0:
+            return np.array([np.nan])
+        return super().residual(x, lam)
+
+    def jacobian(self, x, lam):
+        R = self.residual(x, lam)
+        return R, np.array([[2 * x[0]]]), np.array([2 * lam])
+
+
+def test_an_event_that_cannot_be_located_is_marked_with_its_bracket():
+    """The corrector fails inside the step that holds the fold: the event is kept, marked as not located,
+    with the lam values of the two points around it, instead of being reported at the last trial point."""
+    branch = continue_branch(HoleNearFold(), np.array([-1.0]), 0.0, Settings(-2, 2, ds=0.1, ds_max=0.1, max_steps=60))
+    fold = next(e for e in branch.events if e.kind == "fold")
+    assert not fold.located
+    lo, hi = sorted(fold.bracket)
+    assert lo < 1 - 1e-3 and hi <= 1.0 and abs(fold.point.lam - 1) > 1e-6  # not at the fold, and said so
+    located = [e for e in branch.events if e.kind == "fold" and e.located]
+    assert located and abs(abs(located[0].point.lam) - 1) < 1e-9  # the other turning point is located
+
+
+VAN_DER_POL = '''
+"""x'' - eps (1 - x^2) x' + x = eps g cos(Omega t): the damping is a negative Rayleigh dissipation."""
+import sympy as sp
+from modelgen import LagrangianSpec
+from modelgen.symbolic.derive import OMEGA, TIME
+
+x, x_dot = sp.symbols("x x_dot", real=True)
+eps, g = sp.symbols("eps g", real=True)
+MODEL = LagrangianSpec(
+    name="forced-van-der-pol", time=TIME, omega=OMEGA, coordinates=(x,), velocities=(x_dot,),
+    kinetic=x_dot**2 / 2, potential=x**2 / 2, dissipation=-eps * (1 - x**2) * x_dot**2 / 2,
+    forces=(eps * g * sp.cos(OMEGA * TIME),), parameters=(eps, g), parameter_values={"eps": 0.1, "g": 2.0},
+)
+'''
+
+
+@pytest.fixture(scope="module")
+def van_der_pol(tmp_path_factory):
+    path = tmp_path_factory.mktemp("user-model") / "van_der_pol.py"
+    path.write_text(VAN_DER_POL)
+    return load_model(str(path))
+
+
+@pytest.mark.parametrize("method", ["shoot", "hb"])
+@pytest.mark.parametrize("direction, lo, hi", [("up", 1.0, 1.15), ("down", 0.85, 1.0)])
+def test_torus_birth_of_the_forced_van_der_pol_oscillator(van_der_pol, method, direction, lo, hi):
+    """eps = 0.1, g = 2 (a user .py Lagrangian): the entrained orbit of Omega = 1 loses stability on each side
+    through one Neimark-Sacker point, where SciPy's multipliers (DOP853 flow, orbit by fsolve) leave the unit
+    circle as a complex pair (brentq). Averaging (x = r cos(Omega t - phi), detuning s = (Omega^2 - 1)/(eps
+    Omega)) puts the torus birth where r^2 = 2 with g^2 / Omega^2 = 2 (1/4 + s^2), |s| > 1/2, up to O(eps^2)."""
+    eps, g = 0.1, 2.0
+    if method == "shoot":
+        (response,) = shooting_response(van_der_pol, lo, hi, direction=direction, switch=False, ds_max=0.01)
+    else:
+        response = frequency_response(van_der_pol, lo, hi, harmonics=7, direction=direction, ds_max=0.01)
+    assert response.status == "completed"
+    (event,) = response.events
+    assert event.kind == "neimark-sacker" and event.located
+    x0 = event.x[:2] if method == "shoot" else harmonic_balance(van_der_pol, 7).states_at(event.x, event.omega,
+                                                                                           np.zeros(1))[0]
+    exact = multiplier_crossing(lambda x, w: van_der_pol_flow(x, w, eps, g), event.omega, x0, 1e-4,
+                                "neimark-sacker")
+    assert event.omega == pytest.approx(exact, rel=1e-6 if method == "shoot" else 1e-5)
+
+    def averaging(omega):
+        return 2 * (0.25 + ((omega**2 - 1) / (eps * omega)) ** 2) - g**2 / omega**2
+
+    assert event.omega == pytest.approx(brentq(averaging, lo, hi), abs=eps**2 / 2)
+    assert event.coordinates["x"]["amplitude"] == pytest.approx(np.sqrt(2), rel=eps**2 / 2)
+    assert all(pt.stable == (abs(pt.omega - 1) < abs(event.omega - 1)) for pt in response.points
+               if abs(pt.omega - event.omega) > 1e-3)

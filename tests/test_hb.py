@@ -1,4 +1,5 @@
-"""Harmonic balance: closed forms (Duffing single-harmonic), Liouville, Hill vs monodromy, time integration."""
+"""Harmonic balance: closed forms (Duffing single-harmonic), Liouville, Hill vs monodromy, time integration,
+period-2 orbits (nu = 2) against SciPy, parameter derivatives, the seed model against shooting."""
 
 from __future__ import annotations
 
@@ -8,11 +9,14 @@ from scipy.optimize import fsolve
 
 from modelgen import load_model
 from modelgen.errors import SolveError
-from modelgen.analyses.hb import frequency_response, harmonic_balance
+from modelgen.analyses.hb import frequency_response, harmonic_balance, parameter_response
+from modelgen.analyses.shooting import shooting_response
 from modelgen.solvers.hb import HBProblem
 from modelgen.solvers.hb import build_harmonic_balance, check_discretisation, fourier_matrices, from_time_series
 from modelgen.solvers.integrate import advance
 from modelgen.solvers.stability import sort_multipliers
+
+from oracles import clearance_flow, multiplier_crossing, periodic_orbit
 
 ZETA, GAMMA, F = 0.05, 0.1, 0.3
 
@@ -24,7 +28,9 @@ def duffing_model():
 
 @pytest.fixture(scope="module")
 def duffing_h1(duffing_model):
-    return frequency_response(duffing_model, 0.5, 2.5, harmonics=1, samples=16, ds=0.02, ds_max=0.02)
+    """One harmonic, Hill's method: the multipliers of the truncated system itself, which pass 1 at its folds."""
+    return frequency_response(duffing_model, 0.5, 2.5, harmonics=1, samples=16, ds=0.02, ds_max=0.02,
+                              stability_method="hill")
 
 
 def single_harmonic(omega, A):
@@ -58,28 +64,39 @@ def test_duffing_h1_folds_match_the_closed_form(duffing_h1):
         omega, A = fsolve(fold_system, guess, xtol=1e-13)
         assert abs(single_harmonic(omega, A)) < 1e-12
         assert fold.omega == pytest.approx(omega, rel=1e-8)
-    # the middle branch between the folds is unstable, the outer ones stable
-    stable = [pt.stable for pt in duffing_h1.points]
-    assert stable[0] and stable[-1] and not all(stable)
+    # unstable exactly on the middle branch, where G falls with A (the closed form's saddles), stable elsewhere
+    eps = 1e-7
+    for pt in duffing_h1.points:
+        A = np.hypot(pt.x[1], pt.x[2])
+        slope = (single_harmonic(pt.omega, A + eps) - single_harmonic(pt.omega, A - eps)) / (2 * eps)
+        assert pt.stable == (slope > 0), (pt.omega, A, slope)
+    assert any(not pt.stable for pt in duffing_h1.points)
     for fold in folds:
         assert fold.max_multiplier == pytest.approx(1.0, abs=1e-6)
 
 
-def test_hill_multipliers_obey_liouville_and_match_the_monodromy(duffing_model):
-    """det(monodromy) = exp(-2 zeta T) for this damping; Hill at H = 7 against AD of RK4 (2000 steps)."""
+def test_hill_and_orbit_monodromy_obey_liouville_and_match_the_flow(duffing_model):
+    """det(monodromy) = exp(-2 zeta T) for this damping; Hill's method and the variational equation along the
+    HB orbit (H = 7) against the monodromy of the RK4 flow (2000 steps) started on the orbit."""
     response = frequency_response(duffing_model, 0.8, 1.6, harmonics=7, samples=64, ds=0.03, ds_max=0.03)
-    hb = harmonic_balance(duffing_model, 7, 64)
-    problem = HBProblem(hb, duffing_model.casadi.parameter_vector(1.0))
+    hb = build_harmonic_balance(duffing_model.kernel(), 7, 64, stability_steps=400)
+    hill_problem = HBProblem(harmonic_balance(duffing_model, 7, 64, stability="hill"),
+                             duffing_model.casadi.parameter_vector(1.0))
     maps = duffing_model.period_maps(2000)
     checked = 0
     for pt in response.points[:: max(1, len(response.points) // 6)]:
-        hill = problem.multipliers(pt.x, pt.omega)
+        p = duffing_model.casadi.parameter_vector(pt.omega)
+        hill = hill_problem.multipliers(pt.x, pt.omega)
+        orbit = hb.multipliers(pt.x, pt.omega, p)
         T = 2 * np.pi / pt.omega
         assert np.prod(hill).real == pytest.approx(np.exp(-2 * ZETA * T), rel=1e-7)
+        assert np.prod(orbit).real == pytest.approx(np.exp(-2 * ZETA * T), rel=1e-7)
         x0 = hb.states_at(pt.x, pt.omega, np.array([0.0]))[0]
-        xT, M = maps.monodromy(x0, duffing_model.casadi.parameter_vector(pt.omega))
+        xT, M = maps.monodromy(x0, p)
         assert np.max(np.abs(xT - x0)) < 1e-6  # the HB orbit is periodic in the time domain too
-        assert np.allclose(sort_multipliers(hill), sort_multipliers(np.linalg.eigvals(M)), atol=1e-6)
+        flow = sort_multipliers(np.linalg.eigvals(M))
+        assert np.allclose(sort_multipliers(hill), flow, atol=1e-6)
+        assert np.allclose(sort_multipliers(orbit), flow, atol=1e-6)
         checked += 1
     assert checked >= 5
 
@@ -101,6 +118,74 @@ def test_large_h_agrees_with_time_integration_on_the_clearance_oscillator():
         assert X[:, 0].max() == pytest.approx(pt.coordinates["x"]["max"], abs=2e-3)
         compared += 1
     assert compared >= 3
+
+
+def test_period_two_orbits_with_nu_2_against_scipy():
+    """Clearance oscillator of the shooting cascade (tests/test_shooting.py), 1.02-1.06: HB in harmonics of
+    Omega/2 traces the period-2 branch. Its orbits are period 2 under SciPy's flow (DOP853: they close after two
+    excitation periods to the truncation error, not after one), and its period doublings (to period 4) are where
+    the multipliers of SciPy's period-2 orbits cross -1 (brentq), to that error (H = 20: 5e-5 in Omega)."""
+    zeta, Fm, Fa = 0.05, 0.2, 0.6
+    model = load_model("clearance-oscillator", {"zeta": zeta, "Fm": Fm, "Fa": Fa, "kappa": 0.0})
+
+    def flow(periods):
+        return lambda x, omega: clearance_flow(x, omega, periods, zeta, Fm, Fa)
+
+    # the start: SciPy's period-2 orbit at Omega = 1.02 (from a state near it), sampled by the model's RK4
+    x0, _ = periodic_orbit(lambda x: flow(2)(x, 1.02), [-1.52, 0.20])
+    _, X, _ = model.period_maps(400, events=True).trajectory(x0, model.casadi.parameter_vector(1.02), periods=2)
+    H = 20
+    response = frequency_response(model, 1.02, 1.06, harmonics=H, nu=2, start=from_time_series(X[:-1], 1, H),
+                                  ds_max=0.003)
+    assert response.status == "completed" and response.nu == 2
+    doublings = [e for e in response.events if e.kind == "period-doubling"]
+    assert len(doublings) == 2 and len(response.events) == 2
+    hb = harmonic_balance(model, H, nu=2)
+    for event in doublings:
+        guess = hb.states_at(event.x, event.omega, np.zeros(1))[0]
+        exact = multiplier_crossing(flow(2), event.omega, guess, 2e-4, "period-doubling")
+        assert event.omega == pytest.approx(exact, rel=1e-4)
+    for pt in response.points[:: len(response.points) // 4]:
+        start = hb.states_at(pt.x, pt.omega, np.zeros(1))[0]
+        assert np.max(np.abs(flow(2)(start, pt.omega)[0] - start)) < 5e-3   # the truncation error of the rates
+        assert np.max(np.abs(flow(1)(start, pt.omega)[0] - start)) > 0.1
+
+
+@pytest.mark.parametrize("name", ["beta_deg", "k_mesh", "k_axial", "w", "T1", "kappa", "zeta", "phase_1"])
+def test_parameter_derivative_matches_finite_differences(seed_case_1, name):
+    """dR/dp, the column of parameter continuation (``hb --param``) and of the fold curves, against central
+    differences of the residual, at unknowns whose mesh deflections cross the backlash four times a period
+    (the split points move with p)."""
+    model = seed_case_1
+    hb = build_harmonic_balance(model.kernel(), 3, 32)
+    X = np.random.default_rng(2).normal(size=hb.n_unknowns) * 0.01
+    X[0], X[1], X[7], X[9] = 1.05, 0.3, 1.05, -0.25   # u1 and u2 oscillate about the contact at |u| = w
+    p = model.casadi.parameter_vector(1.3)
+    assert len(hb.crossings(X, 1.3, p)[0]) == 4
+    index = model.casadi.parameter_names.index(name)
+    _, _, column = hb.jacobians(X, 1.3, p, parameter=index)
+    h = 1e-6 * abs(p[index]) if p[index] else 1e-6
+    up, down = p.copy(), p.copy()
+    up[index] += h
+    down[index] -= h
+    fd = (hb.residual(X, 1.3, up) - hb.residual(X, 1.3, down)) / (2 * h)
+    assert np.max(np.abs(column)) > 0
+    assert np.max(np.abs(column - fd)) < 1e-6 * np.max(np.abs(column))
+
+
+def test_continuation_in_a_parameter_of_the_time_scale_stays_at_its_frequency(seed_case_1):
+    """k_mesh sets omega_h: continued at a fixed scaled Omega, the physical frequency moved with sqrt(k_mesh)
+    while the points were reported at the fixed one. At both folds of the branch in k_mesh at 1420 Hz, a
+    frequency response of the model with that k_mesh (a continuation in the frequency) has a fold at 1420 Hz."""
+    model = seed_case_1
+    response = parameter_response(model, "k_mesh", 4.5e8, 5.5e8, model.omega_from_hz(1420))
+    assert response.status == "completed"
+    folds = [e.parameter for e in response.folds]
+    assert len(folds) == 2 and len(response.events) == 2
+    for value in folds:
+        at = model.with_values({"k_mesh": value})
+        found = [e.f_hz for e in frequency_response(at, at.omega_from_hz(1350), at.omega_from_hz(1480)).folds]
+        assert min(abs(f - 1420) for f in found) < 1e-7 * 1420, (value, found)
 
 
 def test_fourier_round_trip():
@@ -126,7 +211,7 @@ def test_bad_discretisation_is_rejected(H, N, nu):
 
 
 def test_jacobians_match_finite_differences(seed_case_1):
-    hb = build_harmonic_balance(seed_case_1.casadi, 3, 32)
+    hb = build_harmonic_balance(seed_case_1.kernel(), 3, 32)
     rng = np.random.default_rng(2)
     X = rng.normal(size=hb.n_unknowns) * 0.01
     X[0] = X[7] = 1.05   # mean mesh deflections in contact (|u| > w), away from the kinks
@@ -157,3 +242,61 @@ def test_seed_hb_band_matches_the_sweeps_over_the_whole_range():
     (sweep_band,) = sweep.bands("u1")
     assert hb_band[0] - 1e-9 <= sweep_band[0] <= hb_band[0] + 5 + 1e-9
     assert hb_band[1] - 5 - 1e-9 <= sweep_band[1] <= hb_band[1] + 1e-9
+
+
+@pytest.fixture(scope="module")
+def seed_band(seed_case_1):
+    """Folds of the seed model (case I, defaults) by event-located shooting at 800 steps: the reference."""
+    model = seed_case_1
+    lo, hi = model.omega_from_hz(1370), model.omega_from_hz(1450)
+    shot = shooting_response(model, lo, hi, steps=800, switch=False, ds_max=0.004)[0]
+    return model, lo, hi, sorted(e.f_hz for e in shot.folds)
+
+
+@pytest.mark.parametrize("H", [5, 8, 12, 20])
+def test_seed_jump_points_are_single_folds_at_every_h(seed_band, H):
+    """Exact integrals between the contact changes: no fold clusters at grazing, at any H from 5 up."""
+    model, lo, hi, reference = seed_band
+    response = frequency_response(model, lo, hi, harmonics=H)
+    folds = sorted(e.f_hz for e in response.folds)
+    assert len(folds) == 2, folds
+    assert not [e for e in response.events if e.kind != "fold"]
+    assert np.allclose(folds, reference, rtol=1e-4)  # the 0.01 % the band edges must meet
+
+
+def test_seed_fold_error_falls_with_the_harmonics(seed_band):
+    """Convergence in H towards the shooting folds (an independent discretisation)."""
+    model, lo, hi, reference = seed_band
+    errors = []
+    for H in (5, 10, 20):
+        folds = sorted(e.f_hz for e in frequency_response(model, lo, hi, harmonics=H).folds)
+        errors.append(max(abs(a - b) / b for a, b in zip(folds, reference)))
+    assert errors[0] > errors[1] > errors[2]
+    assert errors[2] < 2e-7, errors
+
+
+def test_quadrature_nodes_do_not_change_the_answer(seed_band):
+    """Beyond the integrand's bandwidth N only sets the rounding: the folds at N = 42 and N = 160 agree."""
+    model, lo, hi, _ = seed_band
+    a = sorted(e.f_hz for e in frequency_response(model, lo, hi, harmonics=10, samples=42).folds)
+    b = sorted(e.f_hz for e in frequency_response(model, lo, hi, harmonics=10, samples=160).folds)
+    assert np.allclose(a, b, rtol=1e-9)
+
+
+def test_seed_folds_and_period_doublings_agree_with_shooting_over_the_whole_range(seed_case_1):
+    """Case I, defaults, 300-3300 Hz: HB (default H) and shooting find the same two folds and the two period
+    doublings near 3193 and 3277 Hz (the parametric band near twice the in-phase mode), to 2e-6."""
+    model = seed_case_1
+    lo, hi = model.omega_from_hz(300), model.omega_from_hz(3300)
+    hb = frequency_response(model, lo, hi)
+    shot = shooting_response(model, lo, hi, switch=False)[0]
+    for kind, count in (("fold", 2), ("period-doubling", 2)):
+        a = sorted(e.f_hz for e in hb.events if e.kind == kind)
+        b = sorted(e.f_hz for e in shot.events if e.kind == kind)
+        assert len(a) == len(b) == count, (kind, a, b)
+        assert np.allclose(a, b, rtol=2e-6), (kind, a, b)
+    assert [round(f) for f in sorted(e.f_hz for e in hb.bifurcations)] == [3193, 3277]
+    # stability agrees point by point where the branches overlap (between the folds: the unstable middle branch)
+    unstable = [pt.f_hz for pt in hb.points if pt.stable is False and pt.f_hz < 3000]
+    folds = sorted(e.f_hz for e in hb.folds)
+    assert unstable and all(folds[0] - 1e-6 <= f <= folds[1] + 1e-6 for f in unstable)

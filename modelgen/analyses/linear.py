@@ -77,7 +77,7 @@ def modes(model: Model, static: StaticResult | None = None) -> "ModesResult":
             static = model.static()
         except SolveError:  # no equilibrium (a driven rigid-body mode): the in-contact model is affine anyway
             static = None
-    result = natural_modes(linear, p, len(model.reduced.rigid_body_modes),
+    result = natural_modes(linear, p, model.rigid_body_mode_count,
                            about=static.state if static is not None else None)
     bodies = model.spec.bodies
     if any(b.role == "planet" for b in bodies):

@@ -14,17 +14,27 @@ of two steps):
 * fold (turning point in lam): the lam-component of the tangent changes sign;
 * period doubling: a real multiplier crosses -1;
 * Neimark-Sacker: a complex pair crosses the unit circle;
-* branch point: a real multiplier crosses +1 without a fold.
+* branch point: the determinant of the bordered Jacobian [dR/dx dR/dlam; t] changes
+  sign (it does not at a fold), so it is a property of the discretised problem
+  itself, not of a stability estimate that may be computed otherwise.
+
+An event whose location fails (the corrector does not converge inside the
+bracket) is kept with ``located = False`` and its bracket, never reported as if
+located.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import wraps
 from typing import Callable, Protocol
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
+from .. import interrupt
 from ..errors import SolveError
+from ..numeric.roots import illinois_update, secant
 
 
 class Problem(Protocol):
@@ -45,12 +55,17 @@ class Settings:
     max_steps: int = 5000
     newton_tol: float = 1e-10
     newton_max_iter: int = 10
-    target_iterations: int = 3
+    chord_max_iter: int = 12     # corrector iterations on the factorised Jacobian of the last point
+    target_iterations: int = 8   # corrector iterations per step the step size aims at (chord: linear rate)
     lam_scale: float = 1.0
     locate_tol: float = 1e-10
     max_correction: float = 1.0  # a corrector that moves further than this times ds from the predictor ...
     min_tangent_cos: float = 0.9  # ... or a tangent that turns by more than acos(this) rejects the step
     stop_at: tuple[str, ...] = ()  # event kinds that end the branch (e.g. meeting another branch)
+    # known branch points: a fold or branch point located at one of these lam is a branch point that ends
+    # the branch (a period-doubled branch meeting its parent at the parent's other period doubling, where the
+    # doubled problem has a pitchfork whose vertical tangent shows as a turn in lam)
+    stop_at_lam: tuple[float, ...] = ()
     close_loops: bool = True  # stop when the branch returns to its first point (an isola)
 
     def __post_init__(self) -> None:
@@ -67,6 +82,7 @@ class Point:
     tangent: np.ndarray = field(repr=False)
     iterations: int = 0
     multipliers: np.ndarray | None = field(default=None, repr=False)
+    bordered: tuple[float, float] = (1.0, 0.0)  # sign and log|det| of [dR/dx dR/dlam; t] (branch points)
 
     @property
     def stable(self) -> bool | None:
@@ -84,14 +100,27 @@ class Event:
     kind: str  # "fold", "period-doubling", "neimark-sacker", "branch-point"
     point: Point
     after_index: int  # the event lies between points[after_index] and points[after_index + 1]
+    located: bool = True  # False: the location failed; ``point`` is the last trial, the event lies in ``bracket``
+    bracket: tuple[float, float] | None = None  # lam at the two ends of the step that holds the event
+
+
+@dataclass(frozen=True)
+class DriverState:
+    """What the driver holds between two steps besides the last point: the point as it holds it (scaled lam),
+    the step it tries next and the curvature of the last step (the second-order predictor)."""
+
+    u: np.ndarray
+    ds: float
+    curvature: np.ndarray | None
 
 
 @dataclass(frozen=True)
 class Branch:
     points: tuple[Point, ...]
     events: tuple[Event, ...]
-    status: str  # "completed", "max-steps", "stalled", "newton-failed"
+    status: str  # "completed", "max-steps", "stalled", "newton-failed", "interrupted"
     message: str
+    state: "DriverState | None" = field(default=None, repr=False, compare=False)  # where a resumed run goes on
 
     @property
     def ok(self) -> bool:
@@ -113,38 +142,120 @@ class _Corrector:
     def split(self, u):
         return u[:-1], u[-1] * self.settings.lam_scale
 
-    def newton_fixed_lam(self, x, lam):
-        for it in range(1, self.settings.newton_max_iter + 3):
-            R, Jx, _ = self.problem.jacobian(x, lam)
+    def newton_fixed_lam(self, x, lam, max_iterations: int = 60):
+        """Damped Newton at fixed lam for the start (its guess may be far: a settled time series, say)."""
+        tol = self.settings.newton_tol
+        R, Jx, _ = self.problem.jacobian(x, lam)
+        for it in range(1, max_iterations + 1):
             if not np.all(np.isfinite(R)):
                 raise SolveError(f"non-finite residual at lam = {lam:.8g}")
-            dx = np.linalg.lstsq(Jx, -R, rcond=None)[0]
-            x = x + dx
-            if np.max(np.abs(dx)) < self.settings.newton_tol * (1 + np.max(np.abs(x))):
-                R = self.problem.residual(x, lam)
-                if np.max(np.abs(R)) < 1e3 * self.settings.newton_tol * (1 + np.max(np.abs(x))):
-                    return x, it
-        raise SolveError(f"Newton did not converge at the start, lam = {lam:.8g}")
+            try:
+                dx = np.linalg.solve(Jx, -R)
+            except np.linalg.LinAlgError:
+                dx = np.linalg.lstsq(Jx, -R, rcond=None)[0]
+            norm = np.linalg.norm(R)
+            for _ in range(30):  # halve the step until the residual decreases (or the step is tiny)
+                trial = x + dx
+                R_trial, J_trial, _ = self.problem.jacobian(trial, lam)
+                if np.all(np.isfinite(R_trial)) and np.linalg.norm(R_trial) < norm or \
+                        np.max(np.abs(dx)) < tol * (1 + np.max(np.abs(x))):
+                    break
+                dx = dx / 2
+            x, R, Jx = trial, R_trial, J_trial
+            if np.max(np.abs(dx)) < tol * (1 + np.max(np.abs(x))) and \
+                    np.max(np.abs(R)) < 1e3 * tol * (1 + np.max(np.abs(x))):
+                return x, it
+        raise SolveError(f"Newton did not converge at the start, lam = {lam:.8g} "
+                         f"(residual {np.max(np.abs(R)):.3g} after {max_iterations} damped iterations)")
 
     def augmented(self, u):
         x, lam = self.split(u)
         R, Jx, Jl = self.problem.jacobian(x, lam)
         return R, np.hstack([Jx, (Jl * self.settings.lam_scale)[:, None]])
 
+    def bordered(self, u, t) -> tuple[float, float]:
+        """Sign and log|det| of [dR/du(u); t]: its sign changes at a branch point, not at a fold."""
+        _, A = self.augmented(u)
+        sign, logdet = np.linalg.slogdet(np.vstack([A, t]))
+        return float(sign), float(logdet)
+
     def tangent(self, u, previous):
         _, A = self.augmented(u)
         M = np.vstack([A, previous])
         rhs = np.zeros(len(u))
         rhs[-1] = 1.0
-        t = np.linalg.solve(M, rhs)
+        try:
+            t = np.linalg.solve(M, rhs)
+        except np.linalg.LinAlgError:  # exactly on a branch point: the tangent is not unique, keep the direction
+            t = np.linalg.lstsq(M, rhs, rcond=None)[0]
+            if not np.all(np.isfinite(t)) or np.linalg.norm(t) == 0:
+                t = np.array(previous, dtype=float)
         t /= np.linalg.norm(t)
         return t if t @ previous >= 0 else -t
 
-    def correct(self, u_pred, t):
+    def chord(self, u, t):
+        """The inverse of [dR/du(u); t], reused by the corrector from every predictor off u (None if singular).
+
+        An explicit inverse (one LAPACK call, then a matrix-vector product per iteration) rather than LU
+        factors: the chord iterations check the true residual, so its rounding does not matter, and it keeps
+        SciPy out of the import path of every command.
+        """
+        _, A = self.augmented(u)
+        M = np.vstack([A, t])
+        if not np.all(np.isfinite(M)):
+            return None
+        try:
+            return np.linalg.inv(M)
+        except np.linalg.LinAlgError:
+            return None
+
+    def correct(self, u_pred, t, chord=None):
+        """[R(u); t . (u - u_pred)] = 0 by the chord method on ``chord`` (one residual per iteration), or
+        by Newton if there is none or it does not contract; returns (u, iterations) or None."""
+        if chord is not None:
+            result = self._chord(u_pred, t, chord)
+            if result is not None:
+                return result
+        result = self._newton(u_pred, t)
+        if result is not None and chord is not None:
+            return result[0], result[1] + self.settings.chord_max_iter // 2  # a harder step than it looks
+        return result
+
+    def _converged(self, u, step: float) -> bool:
+        if step >= self.settings.newton_tol * (1 + np.max(np.abs(u))):
+            return False
+        R, _ = self.augmented(u)  # the Jacobian here serves the tangent next
+        return bool(np.max(np.abs(R)) < 1e3 * self.settings.newton_tol * (1 + np.max(np.abs(u))))
+
+    def _chord(self, u_pred, t, inverse):
+        u = u_pred.copy()
+        previous = np.inf
+        for it in range(1, self.settings.chord_max_iter + 1):
+            x, lam = self.split(u)
+            try:
+                R = self.problem.residual(x, lam)
+            except SolveError:
+                return None
+            if not np.all(np.isfinite(R)):
+                return None
+            du = -(inverse @ np.concatenate([R, [t @ (u - u_pred)]]))
+            step = float(np.max(np.abs(du)))
+            if it > 1 and step > 0.5 * previous:
+                return None  # not contracting: a full Newton step instead
+            u = u + du
+            if self._converged(u, step):
+                return u, it
+            previous = step
+        return None
+
+    def _newton(self, u_pred, t):
         """Newton on [R(u); t . (u - u_pred)] = 0; returns (u, iterations) or None."""
         u = u_pred.copy()
         for it in range(1, self.settings.newton_max_iter + 1):
-            R, A = self.augmented(u)
+            try:
+                R, A = self.augmented(u)
+            except SolveError:
+                return None
             if not np.all(np.isfinite(R)) or not np.all(np.isfinite(A)):
                 return None
             F = np.concatenate([R, [t @ (u - u_pred)]])
@@ -153,17 +264,29 @@ class _Corrector:
             except np.linalg.LinAlgError:
                 return None
             u = u + du
-            if np.max(np.abs(du)) < self.settings.newton_tol * (1 + np.max(np.abs(u))):
-                R, _ = self.augmented(u)
-                if np.max(np.abs(R)) < 1e3 * self.settings.newton_tol * (1 + np.max(np.abs(u))):
-                    return u, it
+            if self._converged(u, float(np.max(np.abs(du)))):
+                return u, it
         return None
 
 
-def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Settings,
+def single_threaded_blas(function):
+    """Run with one BLAS thread: the matrices here are small, and a second BLAS thread that spins while
+    the other core is busy (a sweep, another job) slows a 100 x 100 solve from 0.1 ms to 50 ms."""
+
+    @wraps(function)
+    def wrapper(*args, **kwargs):
+        with threadpool_limits(limits=1, user_api="blas"):
+            return function(*args, **kwargs)
+
+    return wrapper
+
+
+@single_threaded_blas
+def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settings: Settings,
                     direction: int = 1, monitor: Callable | None = None,
                     progress: Callable[[int, float], None] | None = None,
-                    start_tangent: np.ndarray | None = None) -> Branch:
+                    start_tangent: np.ndarray | None = None, resume: Branch | None = None,
+                    stop: Callable[[], str | None] = interrupt.reason) -> Branch:
     """Trace a branch from (x0, lam0) toward increasing (direction=1) or decreasing lam.
 
     With ``start_tangent`` (x-part and lam-part, unscaled lam) the start is
@@ -171,27 +294,39 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
     direction: branch switching at a branch point, where the tangent is not
     unique. Never raises on a failure along the way: the branch so far is
     returned with ``status`` and a ``message`` saying where it stopped.
+
+    ``stop()`` is asked before every step; a reason ends the branch with status
+    "interrupted". ``resume`` (an interrupted branch of the same problem and
+    settings, exact to the bit) goes on from its last point, tangent and step
+    size, as the uninterrupted run would have (x0 and lam0 are then unused); a
+    branch that ended otherwise is returned as it is.
     """
+    if resume is not None and resume.status != "interrupted":
+        return resume
     c = _Corrector(problem, settings)
-    if start_tangent is None:
-        x, _ = c.newton_fixed_lam(np.asarray(x0, dtype=float), float(lam0))
-        u = c.scaled(x, lam0)
-        guess = np.zeros(len(u))
-        guess[-1] = direction
-        t = c.tangent(u, guess)
+    if resume is not None:
+        if resume.state is None or hasattr(problem, "accept"):
+            raise SolveError("this branch cannot be resumed: it has no driver state, or its problem keeps "
+                             "a state of its own along the branch")
+        points, events = list(resume.points), list(resume.events)
+        u, t = resume.state.u, points[-1].tangent
+        ds, curvature = resume.state.ds, resume.state.curvature
     else:
-        u = c.scaled(np.asarray(x0, dtype=float), lam0)
-        t = np.array(start_tangent, dtype=float)
-        t[-1] /= settings.lam_scale
-        t /= np.linalg.norm(t)
-    points = [_point(c, u, t, 0, monitor)]
-    events: list[Event] = []
-    ds = settings.ds
+        points, events, (u, t), ds = [], [], _start(c, x0, lam0, settings, direction, start_tangent), settings.ds
+        points.append(_point(c, u, t, 0, monitor))
+        curvature = None  # (t - t_previous) / ds_previous: a second-order predictor from the last step
+    interrupt.keep()
     status, message = "max-steps", f"stopped after {settings.max_steps} steps"
-    for step in range(settings.max_steps):
+    for _ in range(len(points) - 1, settings.max_steps):
+        why = stop()
+        if why:
+            status, message = "interrupted", f"{why} after {len(points)} points, at lam = {points[-1].lam:.8g}"
+            break
         result = None
+        chord = c.chord(u, t)
         while ds >= settings.ds_min:
-            result = c.correct(u + ds * t, t)
+            predictor = u + ds * t if curvature is None else u + ds * t + 0.5 * ds**2 * curvature
+            result = c.correct(predictor, t, chord)
             if result is not None:
                 u_new, iterations = result
                 t_new = c.tangent(u_new, t)
@@ -209,9 +344,17 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
             message = f"step size fell below {settings.ds_min:g} at lam = {lam_last:.8g} (Newton failed)"
             break
         new_point = _point(c, u_new, t_new, iterations, monitor)
-        new_events = _events(c, points[-1], new_point, u, t, u_new, ds, len(points) - 1, monitor)
+        new_events = _events(c, points[-1], new_point, u, t, u_new, ds, len(points) - 1, monitor, chord)
+        if start_tangent is not None and len(points) == 1:
+            # a switched branch starts on the branch point itself, where the bordered determinant vanishes
+            new_events = [e for e in new_events if e.kind != "branch-point"]
+        new_events = _unique_kinds([_known_branch_point(e, settings) for e in new_events])
         events += new_events
         points.append(new_point)
+        if hasattr(problem, "accept"):  # a problem with its own state along the branch (bordering vectors)
+            problem.accept(new_point.x, new_point.lam)
+        step_length = float(np.linalg.norm(u_new - u))
+        curvature = (t_new - t) / step_length if step_length > 0 else None
         u, t = u_new, t_new
         if progress is not None:
             progress(len(points), new_point.lam)
@@ -227,13 +370,40 @@ def continue_branch(problem: Problem, x0: np.ndarray, lam0: float, settings: Set
             break
         factor = np.clip(settings.target_iterations / max(iterations, 1), 0.5, 2.0)
         ds = float(np.clip(ds * factor, settings.ds_min, settings.ds_max))
-    return Branch(tuple(points), tuple(events), status, message)
+    return Branch(tuple(points), tuple(events), status, message, DriverState(u, ds, curvature))
+
+
+def _start(c: _Corrector, x0, lam0: float, settings: Settings, direction: int, start_tangent) -> tuple:
+    """The first point (scaled) and its tangent: Newton at fixed lam0, or on the branch already."""
+    if start_tangent is None:
+        x, _ = c.newton_fixed_lam(np.asarray(x0, dtype=float), float(lam0))
+        u = c.scaled(x, lam0)
+        guess = np.zeros(len(u))
+        guess[-1] = direction
+        return u, c.tangent(u, guess)
+    u = c.scaled(np.asarray(x0, dtype=float), lam0)
+    t = np.array(start_tangent, dtype=float)
+    t[-1] /= settings.lam_scale
+    return u, t / np.linalg.norm(t)
+
+
+def _unique_kinds(events: list[Event]) -> list[Event]:
+    """One event of each kind per step (a fold relabelled as a known branch point and the determinant's own)."""
+    kinds: set[str] = set()
+    return [e for e in events if not (e.kind in kinds or kinds.add(e.kind))]
+
+
+def _known_branch_point(event: Event, settings: Settings) -> Event:
+    if event.kind in ("fold", "branch-point") and any(
+            abs(event.point.lam - lam) <= 1e-6 * (1 + abs(lam)) for lam in settings.stop_at_lam):
+        return replace(event, kind="branch-point") if "branch-point" in settings.stop_at else event
+    return event
 
 
 def _point(c: _Corrector, u, t, iterations, monitor) -> Point:
     x, lam = c.split(u)
     multipliers = monitor(x, lam) if monitor is not None else None
-    return Point(x, lam, t, iterations, multipliers)
+    return Point(x, lam, t, iterations, multipliers, c.bordered(u, t))
 
 
 def _outside(multipliers: np.ndarray, kind: str) -> int:
@@ -243,74 +413,63 @@ def _outside(multipliers: np.ndarray, kind: str) -> int:
     outside = np.abs(multipliers) > 1 + tol
     if kind == "period-doubling":
         return int(np.sum(outside & real & (multipliers.real < 0)))
-    if kind == "neimark-sacker":
-        return int(np.sum(outside & ~real))
-    return int(np.sum(outside & real & (multipliers.real > 0)))
+    return int(np.sum(outside & ~real))
 
 
-def _test_value(point: Point, kind: str) -> float:
-    """Scalar whose sign change marks the event."""
+def _test_value(point: Point, kind: str, reference: Point) -> float:
+    """Scalar whose sign change marks the event (``reference``: the bracket's first point, for scaling)."""
     if kind == "fold":
         return float(point.tangent[-1])
+    if kind == "branch-point":
+        sign, logdet = point.bordered
+        return sign * float(np.exp(np.clip(logdet - reference.bordered[1], -700, 700)))
     mu = point.multipliers
     real = np.abs(mu.imag) <= 1e-7 * np.maximum(1, np.abs(mu))
-    if kind == "period-doubling":
-        candidates = mu[real & (mu.real < 0)]
-    elif kind == "neimark-sacker":
-        candidates = mu[~real]
-    else:
-        candidates = mu[real & (mu.real > 0)]
+    candidates = mu[real & (mu.real < 0)] if kind == "period-doubling" else mu[~real]
     if len(candidates) == 0:
         return -1.0
     return float(np.max(np.abs(candidates)) - 1)
 
 
-def _events(c, before: Point, after: Point, u, t, u_new, ds, index, monitor) -> list[Event]:
+def _events(c, before: Point, after: Point, u, t, u_new, ds, index, monitor, chord=None) -> list[Event]:
     found = []
     kinds = []
     if np.sign(before.tangent[-1]) != np.sign(after.tangent[-1]):
         kinds.append("fold")
+    if before.bordered[0] != after.bordered[0] and before.bordered[0] != 0 and after.bordered[0] != 0:
+        kinds.append("branch-point")
     if before.multipliers is not None and after.multipliers is not None:
-        for kind in ("period-doubling", "neimark-sacker", "branch-point"):
+        for kind in ("period-doubling", "neimark-sacker"):
             if _outside(before.multipliers, kind) != _outside(after.multipliers, kind):
-                if kind == "branch-point" and "fold" in kinds:
-                    continue  # a real multiplier through +1 at a fold is the fold itself
                 kinds.append(kind)
     for kind in kinds:
-        located = _locate(c, u, t, ds, kind, before, after, monitor)
-        found.append(Event(kind, located, index))
+        located, ok = _locate(c, u, t, ds, kind, before, after, monitor, chord)
+        found.append(Event(kind, located, index, ok, (before.lam, after.lam)))
     return found
 
 
-def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor) -> Point:
-    """Illinois iteration on the arclength s in (0, ds) for the event's test function."""
-    f_a, f_b = _test_value(before, kind), _test_value(after, kind)
+def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor, chord=None) -> tuple[Point, bool]:
+    """Illinois iteration on the arclength s in (0, ds) for the event's test function.
+
+    Returns the located point and whether the location succeeded (False: the corrector failed inside the
+    bracket, and the point is the last one reached).
+    """
+    f_a, f_b = _test_value(before, kind, before), _test_value(after, kind, before)
     a, b = 0.0, ds
     best = after
     side = 0
     for _ in range(60):
-        s = b - f_b * (b - a) / (f_b - f_a) if f_b != f_a else 0.5 * (a + b)
-        if not a < s < b:
-            s = 0.5 * (a + b)
-        result = c.correct(u + s * t, t)
+        s = secant(a, f_a, b, f_b)
+        result = c.correct(u + s * t, t, chord)
         if result is None:
-            break
+            return best, False
         u_s, iterations = result
         point = _point(c, u_s, c.tangent(u_s, t), iterations, monitor if kind != "fold" else None)
         if kind == "fold" and monitor is not None:
             point = replace(point, multipliers=monitor(*c.split(u_s)))
-        f_s = _test_value(point, kind)
+        f_s = _test_value(point, kind, before)
         best = point
         if abs(b - a) < c.settings.locate_tol * max(ds, 1e-12) or f_s == 0:
             break
-        if np.sign(f_s) == np.sign(f_b):
-            b, f_b = s, f_s
-            if side == -1:
-                f_a /= 2
-            side = -1
-        else:
-            a, f_a = s, f_s
-            if side == 1:
-                f_b /= 2
-            side = 1
-    return best
+        a, f_a, b, f_b, side = illinois_update(a, f_a, b, f_b, s, f_s, side)
+    return best, True

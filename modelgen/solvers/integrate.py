@@ -7,33 +7,29 @@ Knows states, parameters and outputs, not gear trains.
 from __future__ import annotations
 
 import multiprocessing
+import os
+import signal
 import sys
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
+from .. import interrupt
 from ..errors import SolveError
 from ..numeric.codegen import LoadedModel
-from .rk4 import PeriodMaps, check_steps
-
-
-class IntegrationError(SolveError):
-    """Non-finite state during integration; carries where it happened."""
-
-    def __init__(self, message: str, omega: float, period_index: int):
-        super().__init__(message)
-        self.omega = omega
-        self.period_index = period_index
+from .rk4 import IntegrationError, PeriodMaps, check_steps
 
 
 @dataclass(frozen=True)
 class IntegrationSettings:
-    """Periods to settle and to record, fixed RK4 steps per excitation period."""
+    """Periods to settle and to record, RK4 steps per excitation period; ``events``: restart the steps at every
+    contact change (fourth order across the backlash kinks) instead of fixed steps straddling them."""
 
     settle_periods: int = 200
     record_periods: int = 20
     steps_per_period: int = 200
+    events: bool = False
 
     def __post_init__(self) -> None:
         check_steps(self.steps_per_period)
@@ -61,30 +57,9 @@ class Trajectory:
         return self.poincare[-1]
 
 
-def _check_finite(x: np.ndarray, omega: float, period_index: int) -> None:
-    if not np.all(np.isfinite(x)):
-        t = period_index * 2 * np.pi / omega
-        raise IntegrationError(
-            f"non-finite state (NaN or overflow) at Omega = {omega:.6g} within period {period_index}, "
-            f"model time t <= {t:.6g}",
-            omega, period_index,
-        )
-
-
 def advance(maps: PeriodMaps, x0, p, periods: int) -> np.ndarray:
-    """State after ``periods`` excitation periods (blocks of ``maps.block`` where possible)."""
-    x = np.asarray(x0, dtype=float)
-    done = 0
-    while periods - done >= maps.block:
-        X = maps.periods(x, p)
-        done += maps.block
-        _check_finite(X[-1], float(p[0]), done)
-        x = X[-1]
-    while done < periods:
-        x = maps.period(x, p)
-        done += 1
-        _check_finite(x, float(p[0]), done)
-    return x
+    """State after ``periods`` excitation periods (one call of the kernel)."""
+    return maps.advance(x0, p, periods)
 
 
 def record(maps: PeriodMaps, x0, p, settle: int, periods: int) -> Trajectory:
@@ -93,28 +68,22 @@ def record(maps: PeriodMaps, x0, p, settle: int, periods: int) -> Trajectory:
         raise SolveError("record periods must be at least 1")
     if settle < 0:
         raise SolveError("settle periods must be non-negative")
-    x = advance(maps, x0, p, settle)
-    times, states, outputs, samples = [], [], [], []
-    period = 2 * np.pi / float(p[0])
-    for k in range(periods):
-        t, X, Y = maps.trajectory(x, p)
-        _check_finite(X, float(p[0]), settle + k + 1)
-        keep = slice(0, -1) if k < periods - 1 else slice(None)
-        times.append(t[keep] + k * period)
-        states.append(X[keep])
-        outputs.append(Y[keep])
-        x = X[-1]
-        samples.append(x)
+    x = maps.advance(x0, p, settle)
+    times, states, outputs = maps.trajectory(x, p, periods)
+    N = maps.steps_per_period
     return Trajectory(
-        omega=float(p[0]), times=np.concatenate(times), states=np.vstack(states), outputs=np.vstack(outputs),
-        poincare=np.array(samples), settle_periods=settle, record_periods=periods,
-        steps_per_period=maps.steps_per_period,
+        omega=float(p[0]), times=times, states=states, outputs=outputs, poincare=states[N::N],
+        settle_periods=settle, record_periods=periods, steps_per_period=N,
     )
 
 
 @dataclass(frozen=True)
 class SweepPoint:
-    """Summary of the recorded motion at one frequency: per-output extremes and RMS."""
+    """Summary of the recorded motion at one frequency: per-output extremes and RMS.
+
+    ``stored``: the summary columns as a result file holds them, for a finished point read back to resume a
+    sweep (its statistics are then NaN: only the columns and the final state were kept).
+    """
 
     omega: float
     output_max: np.ndarray
@@ -122,6 +91,7 @@ class SweepPoint:
     output_mean: np.ndarray
     output_rms: np.ndarray
     poincare: np.ndarray = field(repr=False)
+    stored: Mapping[str, float] | None = field(default=None, repr=False, compare=False)
 
     @classmethod
     def of(cls, trajectory: Trajectory) -> "SweepPoint":
@@ -129,62 +99,125 @@ class SweepPoint:
         return cls(trajectory.omega, Y.max(axis=0), Y.min(axis=0), Y.mean(axis=0),
                    np.sqrt(np.mean(Y**2, axis=0)), trajectory.poincare)
 
+    @classmethod
+    def measure(cls, maps: PeriodMaps, x0, p, settle: int, periods: int) -> "SweepPoint":
+        """Settle and record the statistics in one kernel call (no trajectory is kept)."""
+        _, stats, samples = maps.statistics(x0, p, settle, periods)
+        return cls(float(p[0]), stats[0], stats[1], stats[2], stats[3], samples)
+
 
 @dataclass(frozen=True)
 class SweepBranch:
-    """One sweep direction; ``error`` holds the message if it stopped early (points kept)."""
+    """One sweep direction; ``error`` holds the message if it stopped early, ``interrupted`` the reason if a
+    signal stopped it (points kept in both cases)."""
 
     direction: str
     points: tuple[SweepPoint, ...]
     error: str | None = None
+    interrupted: str | None = None
 
 
 def sweep(maps: PeriodMaps, p, omegas: Sequence[float], x0, settle: int, periods: int,
-          direction: str = "up", progress: Callable[[int, int, float], None] | None = None) -> SweepBranch:
-    """Sweep the excitation frequency, each point starting from the previous final state."""
+          direction: str = "up", progress: Callable[[int, int, float], None] | None = None,
+          done: Sequence[SweepPoint] = (), stop: Callable[[], str | None] = interrupt.reason) -> SweepBranch:
+    """Sweep the excitation frequency, each point starting from the previous final state.
+
+    ``done``: the first points of this direction, finished before (a resumed sweep goes on from the last one's
+    final state). ``stop()`` is asked before every frequency; a reason ends the branch as interrupted.
+    """
+    if periods < 1:
+        raise SolveError("record periods must be at least 1")
     omegas = list(omegas) if direction == "up" else list(omegas)[::-1]
-    x = np.asarray(x0, dtype=float)
-    points = []
+    points = list(done)
+    x = np.asarray(points[-1].poincare[-1] if points else x0, dtype=float)
     p = np.array(p, dtype=float)
-    for i, omega in enumerate(omegas):
-        p[0] = omega
+    for i in range(len(points), len(omegas)):
+        why = stop()
+        if why:
+            return SweepBranch(direction, tuple(points), interrupted=why)
+        p[0] = omegas[i]
         try:
-            trajectory = record(maps, x, p, settle, periods)
+            point = SweepPoint.measure(maps, x, p, settle, periods)
         except IntegrationError as exc:
             return SweepBranch(direction, tuple(points), str(exc))
-        points.append(SweepPoint.of(trajectory))
-        x = trajectory.final_state
+        points.append(point)
+        interrupt.keep()
+        x = point.poincare[-1]
         if progress is not None:
-            progress(i + 1, len(omegas), float(omega))
+            progress(i + 1, len(omegas), float(omegas[i]))
     return SweepBranch(direction, tuple(points))
 
 
-_FORKED: dict = {}
+def _sweep_child(connection, stop_event, parent: int, job: dict) -> None:
+    """The down sweep in the forked process: stops between frequencies when the parent asks, is gone, or this
+    process gets SIGTERM (a batch system signals every process of the job)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group; the parent decides
+    terminated: list[int] = []
+    signal.signal(signal.SIGTERM, lambda signum, frame: terminated.append(signum))
 
+    def stop() -> str | None:
+        if terminated:
+            return "the down sweep's process got SIGTERM"
+        return "stopped by the parent process" if stop_event.is_set() or os.getppid() != parent else None
 
-def _sweep_worker(direction: str):
-    job = _FORKED["job"]
-    return sweep(job["maps"], job["p"], job["omegas"], job["x0"], job["settle"], job["periods"], direction)
+    try:
+        result = sweep(**job, stop=stop)
+    except Exception as exc:  # the parent reports it as this branch's error
+        result = SweepBranch(job["direction"], (), f"{type(exc).__name__}: {exc}")
+    try:
+        connection.send(result)
+    except (BrokenPipeError, OSError):
+        pass  # the parent is gone
+    connection.close()
 
 
 def sweep_both(maps: PeriodMaps, p, omegas, x0, settle: int, periods: int,
                progress: Callable[[int, int, float], None] | None = None,
-               parallel: bool = True) -> tuple[SweepBranch, SweepBranch]:
-    """Up and down sweeps; the down sweep runs in a second process where fork is available."""
+               parallel: bool = True, done: dict[str, Sequence[SweepPoint]] | None = None,
+               stop: Callable[[], str | None] = interrupt.reason) -> tuple[SweepBranch, SweepBranch]:
+    """Up and down sweeps; the down sweep runs in a second process where fork is available.
+
+    When ``stop()`` gives a reason both directions end after their current frequency, with their points.
+    """
+    done = done or {}
+    jobs = {d: dict(maps=maps, p=np.array(p, dtype=float), omegas=list(omegas), x0=np.asarray(x0), settle=settle,
+                    periods=periods, direction=d, done=tuple(done.get(d, ()))) for d in ("up", "down")}
     can_fork = parallel and sys.platform != "win32" and "fork" in multiprocessing.get_all_start_methods()
     if not can_fork:
-        return (sweep(maps, p, omegas, x0, settle, periods, "up", progress),
-                sweep(maps, p, omegas, x0, settle, periods, "down"))
-    _FORKED["job"] = dict(maps=maps, p=np.array(p, dtype=float), omegas=list(omegas), x0=np.asarray(x0),
-                          settle=settle, periods=periods)
+        return sweep(**jobs["up"], progress=progress, stop=stop), sweep(**jobs["down"], stop=stop)
     context = multiprocessing.get_context("fork")
+    receiver, sender = context.Pipe(duplex=False)
+    stop_event = context.Event()
+    child = context.Process(target=_sweep_child, args=(sender, stop_event, os.getpid(), jobs["down"]), daemon=True)
+    child.start()
+    sender.close()
     try:
-        with context.Pool(1) as pool:
-            down = pool.apply_async(_sweep_worker, ("down",))
-            up = sweep(maps, p, omegas, x0, settle, periods, "up", progress)
-            return up, down.get()
+        up = sweep(**jobs["up"], progress=progress, stop=stop)
+        down = _receive(receiver, child, stop_event, stop)
     finally:
-        _FORKED.clear()
+        stop_event.set()
+        child.join(timeout=10)
+        if child.is_alive():
+            child.terminate()
+            child.join()
+    why = stop()
+    if why and down.interrupted:  # the child stopped because this process was asked to
+        down = SweepBranch(down.direction, down.points, down.error, why)
+    return up, down
+
+
+def _receive(receiver, child, stop_event, stop: Callable[[], str | None]) -> SweepBranch:
+    """The down branch from the child, passing a stop request on while waiting for it."""
+    while not receiver.poll(0.05):
+        if stop():
+            stop_event.set()
+        if not child.is_alive() and not receiver.poll(0):
+            return SweepBranch("down", (), f"the down sweep's process ended unexpectedly (exit code {child.exitcode})")
+    try:
+        return receiver.recv()
+    except EOFError:
+        child.join(timeout=10)
+        return SweepBranch("down", (), f"the down sweep's process ended unexpectedly (exit code {child.exitcode})")
 
 
 def integrate_adaptive(loaded: LoadedModel, p, x0, t_end: float, t_eval=None, rtol: float = 1e-11,
