@@ -73,7 +73,11 @@ def static_equilibrium(mean: LoadedModel, linear: LoadedModel, p: np.ndarray,
     x = np.zeros(2 * n)
     a0 = linear.evaluate("rhs", 0.0, x, p).ravel()[n:]
     K = linear.evaluate("jac_x", 0.0, x, p)[n:, :n]
-    y = _shift_into_contact(mean, p, np.linalg.solve(K, -a0))
+    try:
+        y = _shift_into_contact(mean, p, np.linalg.solve(K, -a0))
+    except np.linalg.LinAlgError:
+        raise SolveError("static equilibrium: the in-contact stiffness is singular "
+                         "(a rotation or centre without support: the train is not restrained)") from None
     for iteration in range(1, max_iterations + 1):
         x[:n] = y
         residual = mean.evaluate("rhs", 0.0, x, p).ravel()[n:]

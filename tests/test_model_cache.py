@@ -77,3 +77,14 @@ def test_intact_file_is_used_and_its_checksum_covers_every_field(fresh_cache):
     data["state_names"] = ["y", "y_dot"]  # a change outside the functions is caught too
     path.write_text(json.dumps(data))
     assert model_cache.load(model.derivation_key, "casadi") is None
+
+
+def test_a_zero_stiffness_is_a_different_derivation(fresh_cache):
+    """A zero bearing stiffness removes a spring (a floating centre, one more rigid-body mode): the cached
+    equations of the supported train must not be reused for it."""
+    supported = load_model("spur-pair-lateral")
+    supported.casadi
+    floating = load_model("spur-pair-lateral", {"k_bearing_2": 0.0})
+    assert floating.derivation_key != supported.derivation_key
+    assert floating.casadi.n_dof == supported.casadi.n_dof - 2  # x, y of gear 2 are free: two rigid-body modes
+    assert floating.rigid_body_mode_count == supported.rigid_body_mode_count + 2

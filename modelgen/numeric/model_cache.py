@@ -59,13 +59,16 @@ def derivation_key(definition: "ModelDefinition", values: "ParameterValues") -> 
         return None
     structural = {p.name: values[p.name] for p in values.table if p.structural}
     symbols: list[str] = []
+    zeros: list[str] = []  # a zero stiffness removes a spring, so the rank and the reduced coordinates change
     for p in values.table:
         if p.kind == "real":
             name = values.symbol_name(p.name)
             if name not in symbols:
                 symbols.append(name)
+                if float(values[name]) == 0.0:
+                    zeros.append(name)
     payload = json.dumps([FORMAT, code_fingerprint(), ca.__version__, _sympy_version(), identity, structural,
-                          symbols], sort_keys=True, default=str)
+                          symbols, zeros], sort_keys=True, default=str)
     return hashlib.sha256(payload.encode()).hexdigest()[:24]
 
 
