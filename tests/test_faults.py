@@ -175,8 +175,11 @@ def test_continuation_interrupted_at_a_random_moment_keeps_its_branch_and_resume
 
 @needs_compiler
 def test_a_signal_before_the_first_point_ends_in_one_line_and_writes_nothing(tmp_path):
-    # a fresh cache: deriving and compiling duffing takes seconds, and the signal comes in the middle
-    env = _env(MODELGEN_CACHE_DIR=str(tmp_path / "cache"))
+    # a fresh cache and a compiler that takes 5 s to start: the signal comes while deriving or compiling
+    slow = tmp_path / "slow-cc"
+    slow.write_text(f"#!/bin/sh\nsleep 5\nexec {find_compiler()} \"$@\"\n")
+    slow.chmod(0o755)
+    env = _env(MODELGEN_CACHE_DIR=str(tmp_path / "cache"), CC=str(slow))
     process = subprocess.Popen([sys.executable, "-m", "modelgen", *HB, "--out", "x.json"], cwd=tmp_path, env=env,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(1.2)
