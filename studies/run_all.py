@@ -9,7 +9,7 @@ from pathlib import Path
 
 SCRIPTS = ["fig5_frequency_response.py", "fig6_phase_diagrams.py", "fig7_helix_and_axial_stiffness.py",
            "fig8_kappa_and_backlash.py", "fig9_dynamic_factors.py", "sweep_case_I.py", "hb_jumps_vs_sweeps.py",
-           "cross_check_hb_shooting_sweep.py", "variants.py", "calibration.py"]
+           "cross_check_hb_shooting_sweep.py", "variants.py", "boundary_maps.py", "planetary_response.py", "calibration.py"]
 
 
 def main() -> int:
@@ -20,7 +20,7 @@ def main() -> int:
         start = time.perf_counter()
         print(f"[{number}/{len(SCRIPTS)}] {script}", flush=True)
         command = [sys.executable, str(here / script)]
-        if quick and (script.startswith("fig") or script in ("variants.py", "calibration.py")):
+        if quick and (script.startswith("fig") or script in ("variants.py", "boundary_maps.py", "planetary_response.py", "calibration.py")):
             command.append("--quick")
         if subprocess.run(command).returncode != 0:
             failed.append(script)
