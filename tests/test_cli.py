@@ -135,7 +135,8 @@ def _numeric_expr(text: str, extra: dict | None = None):
 def test_models_lists_the_builtins(capsys):
     code, out, err = run(capsys, "models")
     assert code == 0 and err == ""
-    names = ["double-mesh-helical", "helical-pair", "spur-pair", "duffing", "clearance-oscillator"]
+    names = ["double-mesh-helical", "helical-pair", "spur-pair", "spur-pair-lateral", "two-stage-reducer",
+             "planetary", "duffing", "clearance-oscillator"]
     for name in names:
         assert name in out
     data = run_json(capsys, "models")
