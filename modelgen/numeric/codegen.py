@@ -18,6 +18,7 @@ warning.
 from __future__ import annotations
 
 import atexit
+import concurrent.futures
 import contextlib
 import functools
 import hashlib
@@ -29,7 +30,7 @@ import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterator, Mapping, TypeVar
+from typing import Callable, Iterator, Mapping, Sequence, TypeVar
 
 import casadi as ca
 import numpy as np
@@ -214,9 +215,10 @@ def _cpu_identity() -> str:
     return platform.processor()
 
 
-def build_key(source: bytes, compiler: str, flags: tuple[str, ...]) -> str:
+def build_key(source: "bytes | Sequence[bytes]", compiler: str, flags: tuple[str, ...]) -> str:
     digest = hashlib.sha256()
-    for part in (source, ca.__version__.encode(), _compiler_identity(compiler).encode(),
+    units = (source,) if isinstance(source, bytes) else tuple(source)
+    for part in (*units, ca.__version__.encode(), _compiler_identity(compiler).encode(),
                  " ".join(flags).encode(), platform.machine().encode(), _cpu_identity().encode()):
         digest.update(part)
         digest.update(b"\0")
@@ -246,9 +248,10 @@ def cached_library(c_name: str, alias: str, flags: tuple[str, ...] = COMPILE_FLA
     return path if _problem(path) is None else None
 
 
-def compile_source(c_name: str, source: bytes, flags: tuple[str, ...] = COMPILE_FLAGS,
+def compile_source(c_name: str, source: "bytes | Sequence[bytes]", flags: tuple[str, ...] = COMPILE_FLAGS,
                    compiler: str | None = None, alias: str | None = None, warn: Warn | None = None) -> Path:
-    """Compile one C translation unit into a cached shared library and return its path.
+    """Compile C translation units (one, or several that are compiled in parallel and linked) into a cached
+    shared library and return its path.
 
     With ``alias`` the library is filed under that key instead (see :func:`cached_library`). A cached library
     that is damaged or has no checksum is rebuilt, with a warning.
@@ -320,29 +323,56 @@ def discard(library: Path) -> None:
                 path.unlink()
 
 
-def _compile(c_name: str, source: bytes, compiler: str, flags: tuple[str, ...], directory: Path, library: Path):
+LARGE_UNIT = 1_000_000  # bytes of C: beyond this a unit is compiled at -O1 (benchmarks/bench_compile.py)
+
+
+def unit_flags(flags: tuple[str, ...], size: int) -> tuple[str, ...]:
+    """Flags of one translation unit: -O3 becomes -O1 for a unit larger than LARGE_UNIT."""
+    return tuple("-O1" if f == "-O3" and size > LARGE_UNIT else f for f in flags)
+
+
+def _compile(c_name: str, source: "bytes | Sequence[bytes]", compiler: str, flags: tuple[str, ...],
+             directory: Path, library: Path):
     """Compile into a temporary file, then move it and its checksum into place (each atomic)."""
+    units = (source,) if isinstance(source, bytes) else tuple(source)
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
-        src = Path(tmp) / f"{c_name}.c"
-        src.write_bytes(source)
         out = Path(tmp) / library.name
-        # the source is named relative to the build directory, so the library does not record a random path
-        command = [compiler, *flags, src.name, "-o", out.name, "-lm"]
-        try:
-            result = subprocess.run(command, capture_output=True, text=True, cwd=tmp)
-        except OSError as exc:
-            raise BuildError(f"compiling {c_name}.c failed: cannot run the compiler {compiler}: "
-                             f"{exc.strerror or exc}") from None
-        if result.returncode != 0:
-            lines = [line for line in result.stderr.strip().splitlines() if line.strip()]
-            said = f": {lines[0].strip()}" if lines else " and printed nothing"
-            raise BuildError(f"compiling {c_name}.c failed: the compiler {compiler} exited with status "
-                             f"{result.returncode}{said}")
-        if not out.exists():
-            raise BuildError(f"compiling {c_name}.c failed: the compiler {compiler} exited with status 0 "
-                             "but wrote no library")
+        names = [f"{c_name}.c"] + [f"{c_name}_{i}.c" for i in range(1, len(units))]
+        for name, unit in zip(names, units):
+            Path(tmp, name).write_bytes(unit)
+        # sources are named relative to the build directory, so the library does not record a random path
+        if len(units) == 1:
+            _run_compiler(c_name, compiler, [*unit_flags(flags, len(units[0])), names[0], "-o", out.name, "-lm"],
+                          tmp, out)
+        else:
+            objects = [name[:-2] + ".o" for name in names]
+            compile_flags = tuple(f for f in flags if f != "-shared")
+            with concurrent.futures.ThreadPoolExecutor(min(len(units), os.cpu_count() or 1)) as pool:
+                jobs = [pool.submit(_run_compiler, name[:-2], compiler,
+                                    [*unit_flags(compile_flags, len(unit)), "-c", name, "-o", obj], tmp,
+                                    Path(tmp, obj))
+                        for name, unit, obj in zip(names, units, objects)]
+                for job in jobs:
+                    job.result()
+            _run_compiler(c_name, compiler, [*flags, *objects, "-o", out.name, "-lm"], tmp, out)
         atomic_write(_checksum_path(library), _digest(out).encode() + b"\n")
         os.replace(out, library)
+
+
+def _run_compiler(c_name: str, compiler: str, arguments: list[str], cwd: str, out: Path) -> None:
+    try:
+        result = subprocess.run([compiler, *arguments], capture_output=True, text=True, cwd=cwd)
+    except OSError as exc:
+        raise BuildError(f"compiling {c_name}.c failed: cannot run the compiler {compiler}: "
+                         f"{exc.strerror or exc}") from None
+    if result.returncode != 0:
+        lines = [line for line in result.stderr.strip().splitlines() if line.strip()]
+        said = f": {lines[0].strip()}" if lines else " and printed nothing"
+        raise BuildError(f"compiling {c_name}.c failed: the compiler {compiler} exited with status "
+                         f"{result.returncode}{said}")
+    if not out.exists():
+        raise BuildError(f"compiling {c_name}.c failed: the compiler {compiler} exited with status 0 "
+                         "but wrote no library")
 
 
 Loaded = TypeVar("Loaded")

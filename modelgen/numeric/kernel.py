@@ -139,11 +139,22 @@ def build_kernel_functions(model: CasadiModel) -> KernelFunctions:
     return KernelFunctions(model, prefix, fns)
 
 
-def kernel_source(functions: KernelFunctions) -> bytes:
-    """One C translation unit: the CasADi-generated functions, then the kernel loops."""
+SEPARATE_UNITS = ("step_var", "step_mode_var")  # the step Jacobians: most of a large model's code
+
+
+def kernel_source(functions: KernelFunctions) -> tuple[bytes, ...]:
+    """C translation units: the CasADi-generated functions and the kernel loops, then one unit for each step
+    Jacobian (for a large train they are most of the code; separate units compile in parallel)."""
     model, fns = functions.model, functions.functions
     ordered = [fns[role] for role in ROLES]
-    generated = generate_c(functions.prefix, ordered)[f"{functions.prefix}.c"].decode()
+    main = [fns[role] for role in ROLES if role not in SEPARATE_UNITS]
+    generated = generate_c(functions.prefix, main)[f"{functions.prefix}.c"].decode()
+    units = []
+    for number, role in enumerate(SEPARATE_UNITS, 1):
+        unit = f"{functions.prefix}_u{number}"
+        units.append(generate_c(unit, [fns[role]])[f"{unit}.c"])
+        generated += (f"\nint {fns[role].name()}(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
+                      f"casadi_real* w, int mem);  /* in {unit}.c */\n")
     sizes = {
         "SZ_ARG": max(f.sz_arg() for f in ordered), "SZ_RES": max(f.sz_res() for f in ordered),
         "SZ_IW": max(max(f.sz_iw() for f in ordered), 1), "SZ_W": max(max(f.sz_w() for f in ordered), 1),
@@ -159,7 +170,7 @@ def kernel_source(functions: KernelFunctions) -> bytes:
     }
     for key, value in replacements.items():
         text = text.replace(key, value)
-    return (generated + text).encode()
+    return ((generated + text).encode(), *units)
 
 
 class _Library:
