@@ -74,12 +74,77 @@ def assert_one_line_error(excinfo, *fragments):
 # --------------------------------------------------------------------------- Python API validation
 
 
+def model_of(top: Topology):
+    """A Model of a Python-API topology at the GOOD values (no derivation cache: a .py-style definition)."""
+    from modelgen.pipeline import Model, definition_from_lagrangian
+
+    params = tuple(SYM.values())
+    definition = definition_from_lagrangian(topology_to_lagrangian(top, params, {s.name: GOOD[s.name] for s in params}))
+    return Model(definition, definition.table.resolve())
+
+
+def hand_test_train(hand: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """M and K of ``topology()`` in (th_p, th_g, th_q, z_A, z_B), written from its definition (README "Sign
+    conventions"): mesh u = cos(b)(r1 th_p + r2 th_g) + h sin(b)(z_A - z_B), shaft u_s = r2 (th_g - th_q),
+    axial springs ka on z_A and z_B."""
+    g = GOOD
+    b = np.radians(g["beta"])
+    mesh_row = np.array([np.cos(b) * g["r1"], np.cos(b) * g["r2"], 0.0, hand * np.sin(b), -hand * np.sin(b)])
+    twist_row = g["r2"] * np.array([0.0, 1.0, -1.0, 0.0, 0.0])
+    K = (g["k"] * np.outer(mesh_row, mesh_row) + g["ks"] * np.outer(twist_row, twist_row)
+         + g["ka"] * np.diag([0.0, 0.0, 0.0, 1.0, 1.0]))
+    M = np.diag([g["J1"], g["J2"], g["J3"], g["m1"], g["m2"]])
+    return M, K
+
+
+def elastic_frequencies_hz(M: np.ndarray, K: np.ndarray, rigid: int) -> np.ndarray:
+    """Natural frequencies of the hand eigenproblem K v = w^2 M v without its ``rigid`` zero eigenvalues."""
+    eigenvalues = scipy.linalg.eigh(K, M, eigvals_only=True)
+    assert np.all(np.abs(eigenvalues[:rigid]) < 1e-9 * eigenvalues[-1])
+    assert np.all(eigenvalues[rigid:] > 1e-6 * eigenvalues[-1])
+    return np.sqrt(eigenvalues[rigid:]) / (2 * np.pi)
+
+
 def test_valid_topology_passes_and_derives():
+    """Three gears, a shaft and an axial body with two gears: coordinates, one rigid-body mode (th_p = 1,
+    th_g = th_q = -r1/r2) and the four natural frequencies of the hand-built eigenproblem."""
     top = topology()
     top.validate(values())
     params = tuple(SYM.values())
     spec = topology_to_lagrangian(top, params, {s.name: GOOD[s.name] for s in params})
     assert [q.name for q in spec.coordinates] == ["theta_p", "theta_g", "theta_q", "z_A", "z_B"]
+    model = model_of(top)
+    assert model.rigid_body_mode_count == 1
+    assert model.reduced.dependencies == ()
+    M, K = hand_test_train()
+    rigid = np.array([1.0, -GOOD["r1"] / GOOD["r2"], -GOOD["r1"] / GOOD["r2"], 0.0, 0.0])
+    assert np.allclose(K @ rigid, 0, atol=1e-12 * np.abs(K).max())
+    from modelgen.analyses.linear import modes
+
+    assert modes(model).frequencies_hz == pytest.approx(elastic_frequencies_hz(M, K, 1), rel=1e-9)
+
+
+def test_mesh_written_with_its_gears_swapped_and_the_hand_flipped():
+    """Mesh g-p with g left-handed is the same mesh as p-g with p right-handed: u = cos(b)(r_g th_g + r_p th_p)
+    - sin(b)(z_B - z_A). Same frequencies (the hand eigenproblem) and the closed-form statics of both:
+    F = T_p / (r1 cos b), z_A = -F sin(b) / ka = -z_B, u_s = -T_q / (r2 ks)."""
+    from modelgen.analyses.linear import modes
+
+    written = {"as p-g, right": topology(), "as g-p, left": topology(meshes=(mesh(a="g", b="p", hand="left"),))}
+    M, K = hand_test_train()
+    expected_hz = elastic_frequencies_hz(M, K, 1)
+    g = GOOD
+    b = np.radians(g["beta"])
+    force = g["T"] / (g["r1"] * np.cos(b))
+    for label, top in written.items():
+        model = model_of(top)
+        assert modes(model).frequencies_hz == pytest.approx(expected_hz, rel=1e-9), label
+        static = model.static()
+        assert static.mesh_force_n == pytest.approx((force,), rel=1e-10), label
+        assert static.coordinates["z_A"] == pytest.approx(-force * np.sin(b) / g["ka"], rel=1e-9), label
+        assert static.coordinates["z_B"] == pytest.approx(force * np.sin(b) / g["ka"], rel=1e-9), label
+        assert static.coordinates["u_s"] == pytest.approx(-g["T"] * g["r2"] / g["r1"] / (g["r2"] * g["ks"]),
+                                                          rel=1e-9), label
 
 
 @pytest.mark.parametrize("which, unknown", [("a", "x"), ("b", "gear7")])
