@@ -367,6 +367,142 @@ def test_file_shaft_twist_radius_defaults_to_its_first_gear(tmp_path):
     assert static.coordinates["u_s"] == pytest.approx(-72.0 / (0.12 * 6e8), rel=1e-10)
 
 
+HELICAL_TOML = """
+[[gear]]
+name = "p"
+inertia = 0.05
+base_radius = 0.06
+
+[[gear]]
+name = "g"
+inertia = 0.12
+base_radius = 0.11
+
+[[axial_body]]
+name = "A"
+gears = ["p"]
+mass = 15.0
+stiffness = 8e8
+
+[[axial_body]]
+name = "B"
+gears = ["g"]
+mass = 30.0
+stiffness = 1.2e9
+
+[[mesh]]
+name = "1"
+gears = ["p", "g"]
+helix_angle_deg = 20.0
+hand = "{hand}"
+stiffness = 4e8
+half_backlash = 5e-5
+
+[[torque]]
+gear = "p"
+value = 60.0
+
+[[torque]]
+gear = "g"
+value = 110.0
+"""
+
+
+@pytest.mark.parametrize("hand, h", [("right", 1.0), ("left", -1.0)])
+def test_file_hand_gives_the_mirror_image_axial_coupling(tmp_path, hand, h):
+    """Helical pair on two axial bodies, gear p right- or left-handed. Hand model in (th_p, th_g, z_A, z_B):
+    u = cos(b)(r_p th_p + r_g th_g) + h sin(b)(z_A - z_B), K = k a a^T + diag(0, 0, k_A, k_B); statics
+    F = T_p / (r_p cos b), z_A = -h F sin(b) / k_A, z_B = +h F sin(b) / k_B: the left hand mirrors the axial
+    displacements, the frequencies are the same."""
+    path = tmp_path / f"{hand}.toml"
+    path.write_text(HELICAL_TOML.format(hand=hand))
+    model = load_model(str(path))
+    b = np.radians(20.0)
+    a = np.array([np.cos(b) * 0.06, np.cos(b) * 0.11, h * np.sin(b), -h * np.sin(b)])
+    K = 4e8 * np.outer(a, a) + np.diag([0.0, 0.0, 8e8, 1.2e9])
+    M = np.diag([0.05, 0.12, 15.0, 30.0])
+    from modelgen.analyses.linear import modes
+
+    assert modes(model).frequencies_hz == pytest.approx(elastic_frequencies_hz(M, K, 1), rel=1e-9)
+    static = model.static()
+    force = 60.0 / (0.06 * np.cos(b))
+    assert static.mesh_force_n == pytest.approx((force,), rel=1e-10)
+    assert static.coordinates["z_A"] == pytest.approx(-h * force * np.sin(b) / 8e8, rel=1e-9)
+    assert static.coordinates["z_B"] == pytest.approx(h * force * np.sin(b) / 1.2e9, rel=1e-9)
+
+
+TWO_LOOP_GEARS = {"a1": (0.02, 0.05), "a2": (0.03, 0.05), "a3": (0.025, 0.05),
+                  "b1": (0.10, 0.08), "b2": (0.12, 0.08), "b3": (0.09, 0.08)}  # inertia, base radius
+TWO_LOOP_SHAFTS = {"a12": ("a1", "a2", 9e8), "a23": ("a2", "a3", 7e8), "b12": ("b1", "b2", 6e8),
+                   "b23": ("b2", "b3", 8e8)}
+TWO_LOOP_MESHES = {"1": 4e8, "2": 5e8, "3": 3e8}  # mesh i: a_i with b_i
+
+
+def two_loop_file(tmp_path: Path) -> Path:
+    """Shafts a (a1-a2-a3) and b (b1-b2-b3) joined by three spur meshes a_i-b_i: three parallel load paths,
+    two independent loops."""
+    text = 'name = "two-loops"\n'
+    for name, (inertia, radius) in TWO_LOOP_GEARS.items():
+        text += f'[[gear]]\nname = "{name}"\ninertia = {inertia}\nbase_radius = {radius}\n'
+    for name, (a, b, k) in TWO_LOOP_SHAFTS.items():
+        text += f'[[shaft]]\nname = "{name}"\ngears = ["{a}", "{b}"]\nstiffness = {k}\n'
+    for name, k in TWO_LOOP_MESHES.items():
+        text += f'[[mesh]]\nname = "{name}"\ngears = ["a{name}", "b{name}"]\nstiffness = {k}\nhalf_backlash = 5e-5\n'
+    text += '[[torque]]\ngear = "a1"\nvalue = 50.0\n[[torque]]\ngear = "b3"\nvalue = 80.0\n'
+    path = tmp_path / "loops.toml"
+    path.write_text(text)
+    return path
+
+
+def two_loop_relative_matrix() -> tuple[list[str], np.ndarray]:
+    """Rows u_1, u_2, u_3 (r_a th_a + r_b th_b), u_a12, ... (twist r_first (th_first - th_second)) by hand."""
+    names = list(TWO_LOOP_GEARS)
+    rows, labels = [], []
+    for mesh_name in TWO_LOOP_MESHES:
+        row = np.zeros(6)
+        for gear in (f"a{mesh_name}", f"b{mesh_name}"):
+            row[names.index(gear)] = TWO_LOOP_GEARS[gear][1]
+        rows.append(row)
+        labels.append(f"u_{mesh_name}")
+    for shaft, (a, b, _) in TWO_LOOP_SHAFTS.items():
+        row = np.zeros(6)
+        row[names.index(a)], row[names.index(b)] = TWO_LOOP_GEARS[a][1], -TWO_LOOP_GEARS[a][1]
+        rows.append(row)
+        labels.append(f"u_{shaft}")
+    return labels, np.array(rows)
+
+
+def test_two_independent_loops_rank_dependencies_and_frequencies(tmp_path):
+    """Seven relative coordinates on six rotations of a connected train: one rigid rotation, rank 6 - 1 = 5,
+    7 - 5 = 2 dependencies (one per loop). Meshes are preferred, then shafts in order, so u_b12 and u_b23 are
+    dependent: u_1 - u_2 = u_a12 + u_b12 and u_2 - u_3 = u_a23 + u_b23 (equal radii on each shaft).
+    Frequencies: the hand eigenproblem K = sum k a a^T, M = diag(J)."""
+    model = load_model(str(two_loop_file(tmp_path)))
+    reduced = model.reduced
+    labels, A = two_loop_relative_matrix()
+    assert np.linalg.matrix_rank(A) == 5  # the hand count, confirmed
+    assert reduced.coordinate_rank == 5
+    assert len(reduced.rigid_body_modes) == 1
+    assert reduced.state_names == ("u_1", "u_2", "u_3", "u_a12", "u_a23")
+    assert [d.coordinate for d in reduced.dependencies] == ["u_b12", "u_b23"]
+    values = dict(model.spec.parameter_values)
+    rng = np.random.default_rng(21)
+    for _ in range(3):
+        s = dict(zip(labels, A @ rng.normal(size=6) * 1e-4))
+        assert s["u_b12"] == pytest.approx(s["u_1"] - s["u_2"] - s["u_a12"], rel=1e-12)
+        assert s["u_b23"] == pytest.approx(s["u_2"] - s["u_3"] - s["u_a23"], rel=1e-12)
+        for dependency in reduced.dependencies:
+            expr = dependency.expression
+            got = float(expr.subs({sym: values.get(sym.name, s.get(sym.name)) for sym in expr.free_symbols}))
+            assert got == pytest.approx(s[dependency.coordinate], rel=1e-9, abs=1e-15), dependency.coordinate
+    stiffness = [*TWO_LOOP_MESHES.values(), *(k for _, _, k in TWO_LOOP_SHAFTS.values())]
+    K = sum(k * np.outer(row, row) for k, row in zip(stiffness, A))
+    M = np.diag([inertia for inertia, _ in TWO_LOOP_GEARS.values()])
+    from modelgen.analyses.linear import modes
+
+    assert modes(model).frequencies_hz == pytest.approx(elastic_frequencies_hz(M, K, 1), rel=1e-9)
+
+
 def _raises_on_build(path: Path):
     with pytest.raises(ModelgenError) as excinfo:
         load_model(str(path)).spec
@@ -460,9 +596,17 @@ def test_misshapen_sections_give_one_line_errors(tmp_path, text, fragment):
 
 
 def test_minimal_body_is_valid(tmp_path):
+    """A file of two gears and a mesh, everything else by default: the spur pair's one DOF, its closed-form
+    frequency sqrt(k / m_e) / (2 pi), 1/m_e = r_p^2/J_p + r_g^2/J_g, and the default damping ratio 0.05."""
     path = tmp_path / "ok.toml"
     path.write_text(MINIMAL_BODY)
-    assert load_model(str(path)).spec.coordinates
+    model = load_model(str(path))
+    assert [q.name for q in model.spec.coordinates] == ["theta_p", "theta_g"]
+    assert model.reduced.state_names == ("u_1",)
+    m_e = 1 / (0.06**2 / 0.05 + 0.11**2 / 0.12)
+    modes = natural_modes(virtual_machine(model.linear_casadi), model.linear_casadi.parameter_vector(0.0), 1)
+    assert modes.frequencies_hz == pytest.approx([np.sqrt(4e8 / m_e) / (2 * np.pi)], rel=1e-12)
+    assert modes.damping_ratios == pytest.approx([0.05], rel=1e-10)
 
 
 @pytest.mark.parametrize("value", ['"three"', "2.5", "true"])
@@ -555,13 +699,26 @@ def test_example_file_gives_the_builtin_reduced_dynamics(seed_case_1, example_mo
         assert vm_builtin.scales(p_builtin) == pytest.approx(vm_file.scales(p_file), rel=1e-13)
 
 
+# Table 1 ("Parameters of double-mesh helical gear train") of the double-mesh helical gear paper
+# (/work/shared/paper/), in SI: beta = 15 deg; k_a = 5e8 N/m (mesh), k_u = k_z = 1e9 N/m (shaft, axial);
+# J_a1 = J_a2 = J_b1 = J_b2 = 0.09 kg m^2; r1 = r2 = 100 mm; m1 = m2 = 36 kg. The half backlash, torques and
+# stiffness variation are the conditions of its Fig. 5: w1 = w2 = 0.08 mm, T1 = T2 = 100 N m, kappa = 0.2.
+PAPER_TABLE_1 = {"beta_deg": 15.0, "k_mesh": 5e8, "k_shaft": 1e9, "k_axial": 1e9, "J_a1": 0.09, "J_a2": 0.09,
+                 "J_b1": 0.09, "J_b2": 0.09, "r1": 100e-3, "r2": 100e-3, "m_1": 36.0, "m_2": 36.0}
+PAPER_FIG_5 = {"w": 0.08e-3, "T_a1": 100.0, "T_b1": 100.0, "kappa": 0.2}
+
+
 def test_example_file_defaults_are_table_1(seed_case_1, example_model):
-    file_model = example_model
+    """The example file's and the built-in model's defaults are the paper's Table 1 (and Fig. 5 conditions)."""
+    from_file = dict(zip(example_model.casadi.parameter_names, example_model.casadi.parameter_defaults))
     builtin = dict(zip(seed_case_1.casadi.parameter_names, seed_case_1.casadi.parameter_defaults))
-    from_file = dict(zip(file_model.casadi.parameter_names, file_model.casadi.parameter_defaults))
-    for name, value in builtin.items():
-        assert from_file[BUILTIN_TO_FILE.get(name, name)] == pytest.approx(value, rel=1e-15), name
-    assert from_file["T_b1"] == pytest.approx(builtin["T1"] * builtin["r2"] / builtin["r1"])
+    file_to_builtin = {v: k for k, v in BUILTIN_TO_FILE.items()}
+    for name, value in {**PAPER_TABLE_1, **PAPER_FIG_5}.items():
+        assert from_file[name] == pytest.approx(value, rel=1e-15), name
+        if name != "T_b1":  # the built-in load torque is T1 r2 / r1, not a parameter
+            assert builtin[file_to_builtin.get(name, name)] == pytest.approx(value, rel=1e-15), name
+    teeth = [int(line.split("=")[1]) for line in EXAMPLE.read_text().splitlines() if line.startswith("teeth")]
+    assert teeth == [55, 55, 55, 55]  # Table 1: Z_a1 = Z_a2 = Z_b1 = Z_b2 = 55
 
 
 # --------------------------------------------------------------------------- planetary sets and lateral motion
