@@ -83,11 +83,11 @@ def model_of(top: Topology):
     return Model(definition, definition.table.resolve())
 
 
-def hand_test_train(hand: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def hand_test_train(hand: float = 1.0, **changes) -> tuple[np.ndarray, np.ndarray]:
     """M and K of ``topology()`` in (th_p, th_g, th_q, z_A, z_B), written from its definition (README "Sign
     conventions"): mesh u = cos(b)(r1 th_p + r2 th_g) + h sin(b)(z_A - z_B), shaft u_s = r2 (th_g - th_q),
     axial springs ka on z_A and z_B."""
-    g = GOOD
+    g = {**GOOD, **changes}
     b = np.radians(g["beta"])
     mesh_row = np.array([np.cos(b) * g["r1"], np.cos(b) * g["r2"], 0.0, hand * np.sin(b), -hand * np.sin(b)])
     twist_row = g["r2"] * np.array([0.0, 1.0, -1.0, 0.0, 0.0])
@@ -101,7 +101,7 @@ def elastic_frequencies_hz(M: np.ndarray, K: np.ndarray, rigid: int) -> np.ndarr
     """Natural frequencies of the hand eigenproblem K v = w^2 M v without its ``rigid`` zero eigenvalues."""
     eigenvalues = scipy.linalg.eigh(K, M, eigvals_only=True)
     assert np.all(np.abs(eigenvalues[:rigid]) < 1e-9 * eigenvalues[-1])
-    assert np.all(eigenvalues[rigid:] > 1e-6 * eigenvalues[-1])
+    assert np.all(eigenvalues[rigid:] > 1e-9 * eigenvalues[-1])
     return np.sqrt(eigenvalues[rigid:]) / (2 * np.pi)
 
 
@@ -215,7 +215,13 @@ def test_physical_ranges(name, bad, fragment):
 
 @pytest.mark.parametrize("name, edge", [("w", 0.0), ("beta", 0.0), ("beta", 89.9), ("zeta", 0.0), ("kappa", 0.0)])
 def test_range_edges_that_are_allowed(name, edge):
+    """Edge values pass validation and the model derived there has the hand eigenproblem's frequencies."""
     topology().validate(values(**{name: edge}))
+    from modelgen.analyses.linear import modes
+
+    model = model_of(topology()).with_values({name: edge})
+    M, K = hand_test_train(**{name: edge})
+    assert modes(model).frequencies_hz == pytest.approx(elastic_frequencies_hz(M, K, 1), rel=1e-8)
 
 
 def test_undeclared_symbol_in_a_field():
