@@ -434,3 +434,92 @@ def test_time_averaged_textbook_forcing(clearance, duffing):
     for x, v in ((0.5, 0.2), (-1.2, 1.0)):
         got = d_mean.evaluate("rhs", 0.4, [x, v], p, form="si").ravel()[1]
         assert got == pytest.approx(-x - 0.3 * x**3 - 2 * 0.05 * v, rel=1e-13)
+
+
+# --------------------------------------------------------------------------- reduction error paths and rank choice
+
+
+def _chain_spec(name: str, relative: dict, potential, parameters=(), parameter_values=None):
+    """Three unit masses x1, x2, x3 on a line, no external force, the given relative coordinates and potential."""
+    from modelgen.symbolic.lagrangian import LagrangianSpec, NamedExpr
+
+    t, omega = sp.Symbol("t", real=True), sp.Symbol("Omega", positive=True)
+    q, v = CHAIN_Q, sp.symbols("x1:4_dot", real=True)
+    return LagrangianSpec(name, t, omega, q, v, sum(vi**2 for vi in v) / 2, potential, sp.Integer(0),
+                          (sp.Integer(0),) * 3, tuple(parameters), dict(parameter_values or {}),
+                          relative_coordinates=tuple(NamedExpr(n, e, "mesh", "m", f"deflection {n}")
+                                                     for n, e in relative.items()))
+
+
+CHAIN_Q = sp.symbols("x1:4", real=True)
+CHAIN_K = sp.Symbol("k", positive=True)
+
+
+def _reduce_user_spec(spec):
+    from modelgen.pipeline import Model, definition_from_lagrangian
+
+    definition = definition_from_lagrangian(spec)
+    return Model(definition, definition.table.resolve())
+
+
+def _one_line_definition_error(spec) -> str:
+    from modelgen.errors import ModelDefinitionError
+
+    with pytest.raises(ModelDefinitionError) as excinfo:
+        _reduce_user_spec(spec).reduced
+    message = str(excinfo.value)
+    assert message and "\n" not in message, message
+    assert f"model '{spec.name}'" in message, message
+    return message
+
+
+def test_relative_coordinate_not_linear_in_the_coordinates_is_reported():
+    """s2 = x2^2 - x3 has a state-dependent row in ds/dq: a one-line error, not a wrong reduction."""
+    x1, x2, x3 = CHAIN_Q
+    s1, s2 = x1 - x2, x2**2 - x3
+    spec = _chain_spec("curved", {"s1": s1, "s2": s2}, CHAIN_K * (s1**2 + s2**2) / 2, (CHAIN_K,), {"k": 1.0})
+    assert "relative coordinates must be linear in the coordinates" in _one_line_definition_error(spec)
+
+
+def test_force_that_changes_along_a_rigid_body_motion_is_reported():
+    """A spring k x1^2 / 2 to ground that no relative coordinate names: the rigid translation (1, 1, 1) of
+    s1 = x1 - x2, s2 = x2 - x3 stretches it, so the reduced model would lose it."""
+    x1, x2, x3 = CHAIN_Q
+    s1, s2 = x1 - x2, x2 - x3
+    spec = _chain_spec("grounded", {"s1": s1, "s2": s2}, CHAIN_K * (s1**2 + s2**2 + x1**2) / 2,
+                       (CHAIN_K,), {"k": 1.0})
+    assert "forces change along a rigid-body motion" in _one_line_definition_error(spec)
+
+
+def test_dependency_that_fails_to_verify_is_reported():
+    """s3 = x1 - x3 + d is affine: with d = 0.01 it is not the linear combination s1 + s2 that the rank analysis
+    finds (its rows of ds/dq are dependent), so the dependency check must refuse it and name s3."""
+    x1, x2, x3 = CHAIN_Q
+    d = sp.Symbol("d", real=True)
+    s1, s2 = x1 - x2, x2 - x3
+    spec = _chain_spec("offset", {"s1": s1, "s2": s2, "s3": x1 - x3 + d}, CHAIN_K * (s1**2 + s2**2) / 2,
+                       (CHAIN_K, d), {"k": 1.0, "d": 0.01})
+    assert "dependency of s3 failed to verify" in _one_line_definition_error(spec)
+
+
+def test_rank_choice_is_redone_when_a_parameter_value_changes_it():
+    """s3 = x1 - x3 + a x2 with s1 = x1 - x2, s2 = x2 - x3: det [[1, -1, 0], [0, 1, -1], [1, a, -1]] = a (by hand),
+    so at a = 0 s3 = s1 + s2 is dependent and the chain keeps its rigid translation, at a = 0.5 all three are
+    independent and nothing is rigid. The model at a = 0.5 obtained from the one at a = 0 must be re-reduced."""
+    x1, x2, x3 = CHAIN_Q
+    a = sp.Symbol("a", real=True)
+    relative = {"s1": x1 - x2, "s2": x2 - x3, "s3": x1 - x3 + a * x2}
+    spec = _chain_spec("bent", relative, CHAIN_K * sum(e**2 for e in relative.values()) / 2, (CHAIN_K, a),
+                       {"k": 1.0, "a": 0.0})
+    flat = _reduce_user_spec(spec)
+    assert flat.reduced.coordinate_rank == 2 and flat.rigid_body_mode_count == 1
+    assert [d.coordinate for d in flat.reduced.dependencies] == ["s3"]
+    bent = flat.with_values({"a": 0.5})
+    assert bent.reduced.coordinate_rank == 3 and bent.rigid_body_mode_count == 0
+    assert bent.reduced.dependencies == ()
+    # and its frequencies are the hand eigenproblem's: K = k A^T A, M = I
+    A = np.array([[1.0, -1.0, 0.0], [0.0, 1.0, -1.0], [1.0, 0.5, -1.0]])
+    from modelgen.analyses.linear import modes
+
+    expected = np.sqrt(np.linalg.eigvalsh(A.T @ A)) / (2 * np.pi)
+    assert modes(bent).frequencies_hz == pytest.approx(expected, rel=1e-9)
