@@ -88,3 +88,15 @@ def test_a_zero_stiffness_is_a_different_derivation(fresh_cache):
     assert floating.derivation_key != supported.derivation_key
     assert floating.casadi.n_dof == supported.casadi.n_dof - 2  # x, y of gear 2 are free: two rigid-body modes
     assert floating.rigid_body_mode_count == supported.rigid_body_mode_count + 2
+
+
+def test_equal_values_are_part_of_the_key_other_values_are_not():
+    """Zeros and equalities among the values can change the reduction; other changes of value cannot."""
+    default = load_model("double-mesh-helical")
+    moved = load_model("double-mesh-helical", {"k_mesh": 6e8})  # still unequal to every other value
+    assert moved.derivation_key == default.derivation_key
+    other_inertia = load_model("double-mesh-helical", {"J_a1": 0.5})  # 0.09 for every gear by default
+    assert other_inertia.derivation_key != default.derivation_key
+    zeros, equal = model_cache.value_pattern(default.values, [p.name for p in default.values.table
+                                                                if p.kind == "real"])
+    assert any({"J_a1", "J_a2"} <= set(group) for group in equal)

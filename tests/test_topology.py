@@ -922,11 +922,6 @@ def test_a_dependency_on_equal_parameter_values_is_reported(tmp_path):
     assert len(load_model(str(planet_file(tmp_path)), {"alpha_deg_sp2": 20.0}).reduced.rigid_body_modes) == 0
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "found bug: the derivation cache key (modelgen/numeric/model_cache.py) records which real parameters are "
-    "exactly zero but not the equalities the rank choice rested on, so after the equal-pressure-angle set is "
-    "cached, --set alpha_deg_sp2=20 loads its reduction (20 states, one rigid-body mode) instead of the "
-    "model's own (22 states, none)"))
 def test_rank_choice_at_unequal_parameter_values_survives_the_derivation_cache(tmp_path, monkeypatch):
     """Equal pressure angles keep the set's rigid rotation; with alpha_sp2 = 20 deg there is none and the set
     has one more state. A cold cache gives that; a cache warmed by the equal-angle model must give the same."""

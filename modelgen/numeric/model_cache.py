@@ -59,17 +59,30 @@ def derivation_key(definition: "ModelDefinition", values: "ParameterValues") -> 
         return None
     structural = {p.name: values[p.name] for p in values.table if p.structural}
     symbols: list[str] = []
-    zeros: list[str] = []  # a zero stiffness removes a spring, so the rank and the reduced coordinates change
     for p in values.table:
         if p.kind == "real":
             name = values.symbol_name(p.name)
             if name not in symbols:
                 symbols.append(name)
-                if float(values[name]) == 0.0:
-                    zeros.append(name)
     payload = json.dumps([FORMAT, code_fingerprint(), ca.__version__, _sympy_version(), identity, structural,
-                          symbols, zeros], sort_keys=True, default=str)
+                          symbols, value_pattern(values, symbols)], sort_keys=True, default=str)
     return hashlib.sha256(payload.encode()).hexdigest()[:24]
+
+
+def value_pattern(values: "ParameterValues", symbols: list[str]) -> tuple[list[str], list[list[str]]]:
+    """The parameters that are zero, and the groups of parameters with equal values.
+
+    The reduction's rank analysis runs at the model's values, and these are the coincidences that change
+    it: a zero stiffness removes a spring, equal angles or radii can make one relative coordinate depend
+    on others. Models that differ in them are derived separately; any other change of value reuses the
+    derivation (the equations are symbolic in every parameter).
+    """
+    groups: dict[float, list[str]] = {}
+    for name in symbols:
+        groups.setdefault(float(values[name]), []).append(name)
+    zeros = sorted(groups.get(0.0, []))
+    equal = sorted(sorted(names) for value, names in groups.items() if len(names) > 1 and value != 0.0)
+    return zeros, equal
 
 
 @functools.lru_cache(maxsize=1)
