@@ -75,6 +75,17 @@ def test_duffing_h1_folds_match_the_closed_form(duffing_h1):
         assert fold.max_multiplier == pytest.approx(1.0, abs=1e-6)
 
 
+def test_default_sample_count_projects_a_cubic_exactly(duffing_model):
+    """The default N (no crossings here, so the uniform rule) must resolve x^3 of an H-harmonic orbit: its
+    integrand harmonics reach 4H. With N = 2H + 1 the third harmonic of x^3 aliases onto the mean at
+    H = 1, and the orbit gets a spurious offset; the closed form has none and G(W, A) = 0 on every point."""
+    response = frequency_response(duffing_model, 0.5, 2.5, harmonics=1, ds=0.02, ds_max=0.02)
+    assert response.status == "completed"
+    for pt in response.points:
+        assert abs(pt.x[0]) < 1e-12
+        assert abs(single_harmonic(pt.omega, np.hypot(pt.x[1], pt.x[2]))) < 1e-10
+
+
 def test_hill_and_orbit_monodromy_obey_liouville_and_match_the_flow(duffing_model):
     """det(monodromy) = exp(-2 zeta T) for this damping; Hill's method and the variational equation along the
     HB orbit (H = 7) against the monodromy of the RK4 flow (2000 steps) started on the orbit."""
