@@ -122,17 +122,18 @@ def not_period_one(model, sweep) -> dict[str, list[float]]:
 def plot(model, hb, shot, sweep, path) -> None:
     fig, axes = plt.subplots(len(COORDINATES), 1, figsize=(8, 3.2 * len(COORDINATES)), sharex=True)
     for ax, name in zip(axes, COORDINATES):
-        for response, style, label in ((hb, "-", "HB"), (shot, "", "shooting")):
+        for response, label in ((shot, "shooting"), (hb, "HB")):
             f = np.array([pt.f_hz for pt in response.points])
             a = np.array([pt.coordinates[name]["amplitude"] for pt in response.points])
             stable = np.array([pt.stable is not False for pt in response.points])
-            if style:
-                ax.plot(f, np.where(stable, a, np.nan), "C0-", lw=1.4, label=f"{label} stable")
-                ax.plot(f, np.where(stable, np.nan, a), "C0--", lw=1.0, label=f"{label} unstable")
+            if label == "HB":  # lines on top of the shooting points, stable solid, unstable dashed
+                ax.plot(f, np.where(stable, a, np.nan), "C0-", lw=1.6, label="HB stable", zorder=3)
+                ax.plot(f, np.where(stable, np.nan, a), "C0--", lw=1.2, label="HB unstable", zorder=3)
             else:
-                ax.plot(f, a, "C3.", ms=3, label=label)
+                ax.plot(f[::8], a[::8], "o", color="C3", ms=4, mfc="none", mew=0.8, alpha=0.7,
+                        label="shooting (every 8th point)")
             for e in response.folds:
-                ax.plot(e.f_hz, e.coordinates[name]["amplitude"], "ko", mfc="none", ms=6)
+                ax.plot(e.f_hz, e.coordinates[name]["amplitude"], "ko", ms=4, zorder=4)
         for direction, marker, color in (("up", "^", "C2"), ("down", "v", "C1")):
             table = sweep.table(sweep.branch(direction))
             ax.plot(table["f_hz"], table[f"{name}_amplitude"], marker, color=color, ms=4, mfc="none",
@@ -140,7 +141,7 @@ def plot(model, hb, shot, sweep, path) -> None:
         ax.set_ylabel(f"{name} amplitude / w")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, ncol=3)
-    axes[0].set_title(f"{model.name}: in-phase meshes, zeta = 0.01, kappa = 0.4 (circles: folds)", fontsize=10)
+    axes[0].set_title(f"{model.name}: in-phase meshes, zeta = 0.01, kappa = 0.4 (black dots: folds)", fontsize=10)
     axes[-1].set_xlabel("mesh frequency [Hz]")
     fig.tight_layout()
     fig.savefig(path, dpi=130)
