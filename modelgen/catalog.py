@@ -115,12 +115,19 @@ def _seed_table() -> ParameterTable:
     )
 
 
-def _pair_table(model: str, helical: bool) -> ParameterTable:
-    rows = [
+def _pair_gears() -> tuple[Parameter, ...]:
+    """Base radii and inertias of a pinion and a gear."""
+    return (
         positive("r1", 0.1, "m", "base radius of the pinion"),
         positive("r2", 0.1, "m", "base radius of the gear"),
         positive("J1", 0.09, "kg m^2", "moment of inertia of the pinion"),
         positive("J2", 0.09, "kg m^2", "moment of inertia of the gear"),
+    )
+
+
+def _pair_table(model: str, helical: bool) -> ParameterTable:
+    rows = [
+        *_pair_gears(),
         positive("k_mesh", 5e8, "N/m", "mean mesh stiffness"),
         nonnegative("w", 8e-5, "m", "half backlash"),
         Parameter("T1", 100.0, "N m", "input torque on the pinion"),
@@ -140,10 +147,7 @@ def _pair_table(model: str, helical: bool) -> ParameterTable:
 
 def _lateral_pair_table() -> ParameterTable:
     rows = [
-        positive("r1", 0.1, "m", "base radius of the pinion"),
-        positive("r2", 0.1, "m", "base radius of the gear"),
-        positive("J1", 0.09, "kg m^2", "moment of inertia of the pinion"),
-        positive("J2", 0.09, "kg m^2", "moment of inertia of the gear"),
+        *_pair_gears(),
         positive("m1", 16.0, "kg", "mass of the pinion"),
         positive("m2", 16.0, "kg", "mass of the gear"),
         positive("k_mesh", 5e8, "N/m", "mean mesh stiffness"),
