@@ -6,7 +6,24 @@ import os
 
 import pytest
 
+from modelgen.numeric.codegen import find_compiler
 from modelgen.pipeline import Model, load_model
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "heavy: numerics that take the compiled kernel seconds and the CasADi "
+                                       "virtual machine hours; skipped on a machine without a C compiler")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Without a C compiler modelgen falls back to the CasADi virtual machine, which these tests would take
+    hours on; the fallback itself is tested (test_faults, test_integrate, test_kernel, test_codegen)."""
+    if find_compiler() is not None:
+        return
+    skip = pytest.mark.skip(reason="no C compiler: too slow on the CasADi virtual machine")
+    for item in items:
+        if "heavy" in item.keywords:
+            item.add_marker(skip)
 
 
 @pytest.fixture(scope="session", autouse=True)

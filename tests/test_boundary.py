@@ -23,6 +23,7 @@ def kappa_boundary(seed_case_1):
                            method="shoot")
 
 
+@pytest.mark.heavy
 def test_curves_found_and_joined_through_their_turning_points(kappa_boundary):
     _, result = kappa_boundary
     kinds = sorted((c.kind, c.period) for c in result.curves)
@@ -32,6 +33,7 @@ def test_curves_found_and_joined_through_their_turning_points(kappa_boundary):
     assert all(c.status == "completed" for c in result.curves)
 
 
+@pytest.mark.heavy
 def test_the_fold_of_the_period_doubled_branch_is_traced(kappa_boundary):
     """At kappa = 0.25 the period-2 branch born at the subcritical period doubling turns at a fold far below
     it; the traced curve passes through that fold of an independent one-parameter shooting with switching."""
@@ -44,6 +46,7 @@ def test_the_fold_of_the_period_doubled_branch_is_traced(kappa_boundary):
     assert folds and all(min(abs(t - f) / f for t in traced) < 1e-4 for f in folds), (folds, traced)
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("method", ["shoot", "hb"])
 def test_every_traced_point_is_a_bifurcation_of_the_one_parameter_continuation(kappa_boundary, method):
     """At several kappa of the curves, a frequency response at that kappa has its folds and period doublings
@@ -71,6 +74,7 @@ def test_every_traced_point_is_a_bifurcation_of_the_one_parameter_continuation(k
     assert np.allclose(found, expected, rtol=1e-4), (found, expected)
 
 
+@pytest.mark.heavy
 def test_folds_of_a_continuation_in_the_parameter_lie_on_the_fold_curve(kappa_boundary, capsys):
     """``hb --param kappa`` at a fixed 1420 Hz turns at two values of kappa (HB, H = 10); the fold curve traced
     by shooting in (frequency, kappa), another route to the same points, passes 1420 Hz at both (HB and shooting
@@ -88,6 +92,7 @@ def test_folds_of_a_continuation_in_the_parameter_lie_on_the_fold_curve(kappa_bo
         assert min(abs(f - 1420) for f in fold.frequencies_at(value)) < 2e-5 * 1420, (value, fold.frequencies_at(value))
 
 
+@pytest.mark.heavy
 def test_harmonic_balance_and_shooting_curves_agree(kappa_boundary):
     model, shot = kappa_boundary
     hb = boundary(model, "kappa", 0.12, 0.3, model.omega_from_hz(1300), model.omega_from_hz(1500), method="hb")
@@ -99,6 +104,7 @@ def test_harmonic_balance_and_shooting_curves_agree(kappa_boundary):
     assert hb.cusps[0].f_hz == pytest.approx(shot.cusps[0].f_hz, rel=2e-5)
 
 
+@pytest.mark.heavy
 def test_cusp_converges_as_the_discretisation_is_refined(seed_case_1):
     """The cusp in kappa from shooting at 50, 100 and 200 steps per period: differences shrink as N^-4."""
     model = seed_case_1
@@ -127,6 +133,7 @@ def test_bad_input_is_refused(seed_case_1):
         boundary(model, "k_mesh", 4e8, 6e8, lo, hi)  # the curves' frequencies would follow omega_h
 
 
+@pytest.mark.heavy
 def test_cli_boundary_json(tmp_path, capsys):
     plot = tmp_path / "boundary.png"
     code = main(["boundary", "double-mesh-helical", "--param", "kappa", "--pmin", "0.14", "--pmax", "0.22",

@@ -17,6 +17,7 @@ import math
 import numpy as np
 import pytest
 
+from modelgen.numeric.codegen import find_compiler
 from modelgen.pipeline import load_model
 
 from oracles import sympy_accelerations
@@ -141,10 +142,12 @@ def seed_variant():
 
 @pytest.fixture(scope="module", params=MODELS)
 def case(request):
-    """(fixture name, model, compiled C, virtual machine, SymPy reference), compiled once per module."""
+    """(fixture name, model, compiled C, virtual machine, SymPy reference), compiled once per module.
+
+    Without a C compiler ``compiled`` is the virtual machine (the fallback), checked against SymPy alike."""
     model = request.getfixturevalue(request.param)
     compiled = model.compiled()
-    assert compiled.backend == "c", "a C compiler is needed for these tests"
+    assert compiled.backend == ("c" if find_compiler() else "vm")
     return request.param, model, compiled, model.vm(), sympy_accelerations(model)
 
 

@@ -245,6 +245,7 @@ def test_derive_text_and_latex(capsys):
 # --------------------------------------------------------------------------- modes, static
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("case", ["I", "II"])
 def test_modes_match_hand_assembled_eigenproblem(capsys, case):
     data = run_json(capsys, "modes", SEED, "--set", f"case={case}")
@@ -339,6 +340,7 @@ def test_codegen_out_and_check(capsys, tmp_path, spur_pair):
     assert code == 1
 
 
+@pytest.mark.heavy
 @pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 def test_codegen_build(capsys, tmp_path):
     data = run_json(capsys, "codegen", "spur-pair", "--out", str(tmp_path / "gen"), "--build")
@@ -441,6 +443,7 @@ def test_error_missing_topology_file(capsys, tmp_path):
 # --------------------------------------------------------------------------- real processes
 
 
+@pytest.mark.heavy
 def test_python_m_modelgen_exit_codes_and_stderr(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text(BAD_TOPOLOGY)
@@ -469,6 +472,7 @@ def test_python_m_modelgen_exit_codes_and_stderr(tmp_path):
 
 # --- harmonic balance from the command line ---------------------------------------------------------------
 
+@pytest.mark.heavy
 def test_hb_json_on_duffing_against_the_closed_form_and_the_api(capsys):
     """H = 1: the folds are those of the one-harmonic closed form (the double roots of its amplitude cubic), and
     the branch is the Python API's for the same settings."""
@@ -489,6 +493,7 @@ def test_hb_json_on_duffing_against_the_closed_form_and_the_api(capsys):
         assert point["stable"] == expected.stable
 
 
+@pytest.mark.heavy
 def test_hb_down_finds_the_folds_of_the_upward_branch(capsys, seed_case_1):
     """--down traces the seed model's band from 1450 Hz towards 1370 Hz: the same two folds as upward."""
     data = run_json(capsys, "hb", SEED, "--fmin", "1370", "--fmax", "1450", "--down")
@@ -514,6 +519,7 @@ def test_hb_bad_input_is_one_line(capsys, argv):
 
 # --- shooting from the command line -----------------------------------------------------------------------
 
+@pytest.mark.heavy
 def test_shoot_json_is_the_api_result_with_the_hb_folds(capsys):
     """The shooting branch is the API's for the same settings, and its folds are those of HB at H = 15 (an
     independent discretisation) to the error of 100 RK4 steps per period."""
@@ -536,6 +542,7 @@ def test_shoot_json_is_the_api_result_with_the_hb_folds(capsys):
 PENDULUM = str(REPO / "modelgen" / "examples" / "pendulum_lagrangian.py")
 
 
+@pytest.mark.heavy
 def test_the_pendulum_example_through_the_cli(capsys):
     """theta'' + 2 zeta theta' + sin(theta) = F cos(W t) (zeta = 0.05): small oscillations at sqrt(g/l) = 1, i.e.
     1/(2 pi) Hz with damping ratio zeta. With one harmonic, theta = A cos(W t - phi) and sin(A cos x) has the
@@ -582,6 +589,7 @@ MODEL = LagrangianSpec(
 """
 
 
+@pytest.mark.heavy
 def test_a_stalled_continuation_exits_1_and_keeps_its_branch(capsys, tmp_path):
     """A user model whose forcing F sqrt(1.5 - W) has no value beyond W = 1.5: the continuation stalls there,
     exit code 1 and one line on stderr, and the branch up to 1.5 is kept on stdout and in --out, each point the

@@ -18,6 +18,7 @@ from oracles import mathieu_multipliers, multiplier_crossing, van_der_pol_flow
 ZETA, KAPPA, FM = 0.02, 0.3, 2.0
 
 
+@pytest.mark.heavy
 def test_period_doubling_at_the_mathieu_tongue_boundaries():
     """Clearance oscillator pressed into contact (Fm = 2 > gap): its stability is that of the Mathieu equation.
 
@@ -175,6 +176,7 @@ def van_der_pol(tmp_path_factory):
     return load_model(str(path))
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("method", ["shoot", "hb"])
 @pytest.mark.parametrize("direction, lo, hi", [("up", 1.0, 1.15), ("down", 0.85, 1.0)])
 def test_torus_birth_of_the_forced_van_der_pol_oscillator(van_der_pol, method, direction, lo, hi):

@@ -104,6 +104,7 @@ SWEEP = ["sweep", "duffing", "--fmin", "0.05", "--fmax", "0.4", "--n", "300", "-
          "--record-periods", "2", "--steps-per-period", "13000"]
 
 
+@pytest.mark.heavy
 @needs_compiler
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_sweep_interrupted_at_a_random_moment_keeps_every_finished_frequency_and_resumes(tmp_path, signum):
@@ -141,6 +142,7 @@ def _prefix_of(partial: list, complete: list) -> bool:
     return len(partial) <= len(complete) and partial == complete[:len(partial)]
 
 
+@pytest.mark.heavy
 @needs_compiler
 @pytest.mark.parametrize("argv, signum, high", [(SHOOT, signal.SIGTERM, 1000), (HB, signal.SIGINT, 1700)],
                          ids=["shoot-SIGTERM", "hb-SIGINT"])
@@ -173,6 +175,7 @@ def test_continuation_interrupted_at_a_random_moment_keeps_its_branch_and_resume
     assert done == expected
 
 
+@pytest.mark.heavy
 @needs_compiler
 def test_a_signal_before_the_first_point_ends_in_one_line_and_writes_nothing(tmp_path):
     # a fresh cache and a compiler that takes 5 s to start: the signal comes while deriving or compiling
@@ -196,6 +199,7 @@ MAP = ["map", "duffing", "--grid", "gamma=0.05:0.3:10", "--fmin", "0.1", "--fmax
        "--harmonics", "5", "--workers", "2"]
 
 
+@pytest.mark.heavy
 @needs_compiler
 def test_map_interrupted_at_a_random_moment_keeps_its_finished_grid_points(tmp_path):
     from modelgen.analyses.maps import MapSettings, map_tasks, parse_grid, run_task
@@ -232,6 +236,7 @@ def _sweep_values(out: str) -> dict:
     return data["branches"]
 
 
+@pytest.mark.heavy
 @needs_compiler
 def test_damaged_cache_is_rebuilt_with_warnings_not_a_crash(tmp_path):
     env = _env(MODELGEN_CACHE_DIR=str(tmp_path / "cache"))
@@ -254,6 +259,7 @@ def test_damaged_cache_is_rebuilt_with_warnings_not_a_crash(tmp_path):
     assert third.returncode == 0 and third.stderr == "", "the cache was not repaired"
 
 
+@pytest.mark.heavy
 @needs_compiler
 def test_unwritable_cache_directory_falls_back_to_a_temporary_one(tmp_path):
     blocker = tmp_path / "not-a-directory"
@@ -267,6 +273,7 @@ def test_unwritable_cache_directory_falls_back_to_a_temporary_one(tmp_path):
     assert json.loads(result.stdout)["branches"]["up"]["points"] == 8
 
 
+@pytest.mark.heavy
 def test_failing_compiler_says_which_and_how(tmp_path):
     false = shutil.which("false")
     result = modelgen(*SMALL, cwd=tmp_path, env=_env(CC=false, MODELGEN_CACHE_DIR=str(tmp_path / "cache")))
@@ -295,6 +302,7 @@ def test_no_compiler_runs_on_the_virtual_machine_and_says_so(tmp_path):
             assert data[key] == pytest.approx(compiled[key], rel=1e-10)
 
 
+@pytest.mark.heavy
 @needs_compiler
 def test_two_processes_building_the_same_model_at_once_both_succeed_and_compile_once(tmp_path):
     log = tmp_path / "compiles.log"
@@ -317,6 +325,7 @@ def test_two_processes_building_the_same_model_at_once_both_succeed_and_compile_
 # --------------------------------------------------------------------------- sizes
 
 
+@pytest.mark.heavy
 def test_sizes_that_cannot_fit_are_refused_before_anything_is_allocated(tmp_path):
     for argv, fragment in (
             (["hb", "duffing", "--harmonics", "100000", "--omega-min", "0.5", "--omega-max", "2"], "at most H ="),

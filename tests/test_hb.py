@@ -38,6 +38,7 @@ def single_harmonic(omega, A):
     return A**2 * ((1 - omega**2 + 0.75 * GAMMA * A**2) ** 2 + (2 * ZETA * omega) ** 2) - F**2
 
 
+@pytest.mark.heavy
 def test_duffing_h1_points_satisfy_the_closed_form(duffing_h1):
     assert duffing_h1.status == "completed"
     for pt in duffing_h1.points:
@@ -75,6 +76,7 @@ def test_duffing_h1_folds_match_the_closed_form(duffing_h1):
         assert fold.max_multiplier == pytest.approx(1.0, abs=1e-6)
 
 
+@pytest.mark.heavy
 def test_default_sample_count_projects_a_cubic_exactly(duffing_model):
     """The default N (no crossings here, so the uniform rule) must resolve x^3 of an H-harmonic orbit: its
     integrand harmonics reach 4H. With N = 2H + 1 the third harmonic of x^3 aliases onto the mean at
@@ -112,6 +114,7 @@ def test_hill_and_orbit_monodromy_obey_liouville_and_match_the_flow(duffing_mode
     assert checked >= 5
 
 
+@pytest.mark.heavy
 def test_large_h_agrees_with_time_integration_on_the_clearance_oscillator():
     model = load_model("clearance-oscillator", {"zeta": 0.05, "Fm": 0.1, "Fa": 0.15, "kappa": 0.0})
     response = frequency_response(model, 0.6, 1.4, harmonics=25, samples=512, ds=0.02, ds_max=0.02)
@@ -131,6 +134,7 @@ def test_large_h_agrees_with_time_integration_on_the_clearance_oscillator():
     assert compared >= 3
 
 
+@pytest.mark.heavy
 def test_period_two_orbits_with_nu_2_against_scipy():
     """Clearance oscillator of the shooting cascade (tests/test_shooting.py), 1.02-1.06: HB in harmonics of
     Omega/2 traces the period-2 branch. Its orbits are period 2 under SciPy's flow (DOP853: they close after two
@@ -184,6 +188,7 @@ def test_parameter_derivative_matches_finite_differences(seed_case_1, name):
     assert np.max(np.abs(column - fd)) < 1e-6 * np.max(np.abs(column))
 
 
+@pytest.mark.heavy
 def test_continuation_in_a_parameter_of_the_time_scale_stays_at_its_frequency(seed_case_1):
     """k_mesh sets omega_h: continued at a fixed scaled Omega, the physical frequency moved with sqrt(k_mesh)
     while the points were reported at the fixed one. At both folds of the branch in k_mesh at 1420 Hz, a
@@ -236,6 +241,7 @@ def test_jacobians_match_finite_differences(seed_case_1):
     assert np.max(np.abs(Jw - fd_w)) < 1e-6 * np.max(np.abs(Jw))
 
 
+@pytest.mark.heavy
 def test_seed_hb_band_matches_the_sweeps_over_the_whole_range():
     """Case I, zeta 0.04, square-wave stiffness, k_z = 2e9 N/m (the axial mode sits inside the band).
 
@@ -264,6 +270,7 @@ def seed_band(seed_case_1):
     return model, lo, hi, sorted(e.f_hz for e in shot.folds)
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("H", [5, 8, 12, 20])
 def test_seed_jump_points_are_single_folds_at_every_h(seed_band, H):
     """Exact integrals between the contact changes: no fold clusters at grazing, at any H from 5 up."""
@@ -275,6 +282,7 @@ def test_seed_jump_points_are_single_folds_at_every_h(seed_band, H):
     assert np.allclose(folds, reference, rtol=1e-4)  # the 0.01 % the band edges must meet
 
 
+@pytest.mark.heavy
 def test_seed_fold_error_falls_with_the_harmonics(seed_band):
     """Convergence in H towards the shooting folds (an independent discretisation)."""
     model, lo, hi, reference = seed_band
@@ -286,6 +294,7 @@ def test_seed_fold_error_falls_with_the_harmonics(seed_band):
     assert errors[2] < 2e-7, errors
 
 
+@pytest.mark.heavy
 def test_quadrature_nodes_do_not_change_the_answer(seed_band):
     """Beyond the integrand's bandwidth N only sets the rounding: the folds at N = 42 and N = 160 agree."""
     model, lo, hi, _ = seed_band
@@ -294,6 +303,7 @@ def test_quadrature_nodes_do_not_change_the_answer(seed_band):
     assert np.allclose(a, b, rtol=1e-9)
 
 
+@pytest.mark.heavy
 def test_seed_folds_and_period_doublings_agree_with_shooting_over_the_whole_range(seed_case_1):
     """Case I, defaults, 300-3300 Hz: HB (default H) and shooting find the same two folds and the two period
     doublings near 3193 and 3277 Hz (the parametric band near twice the in-phase mode), to 2e-6."""

@@ -64,6 +64,7 @@ def test_free_clearance_oscillator_period_closed_form():
     assert np.allclose(periods, expected, rtol=1e-4), (periods, expected)
 
 
+@pytest.mark.heavy
 def test_seed_model_fixed_step_agrees_with_adaptive_in_contact(seed_case_1):
     """550 Hz, meshes in contact: 200 RK4 steps per period against DOP853 at rtol 1e-11."""
     model = seed_case_1

@@ -57,6 +57,7 @@ def test_event_location_gives_fourth_order_across_the_contact_changes(separating
     assert errors[1] < 0.05 * errors_fixed[1]
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("damping", ["viscous", "contact"])
 def test_variational_equations_match_finite_differences_across_contact_changes(damping):
     """Phi = dx_T/dx0 and dx_T/dOmega of the event-located flow against central differences. With damping in

@@ -44,6 +44,7 @@ def sweep_map():
     return parameter_map("double-mesh-helical", [parse_grid("kappa=0.16:0.22:3")], settings, workers=2)
 
 
+@pytest.mark.heavy
 def test_sweep_bands_lie_inside_the_traced_boundary(sweep_map, seed_case_1):
     """The map's multi-valued bands (where the sweeps differ) sit between the fold curves, up to the 5 Hz step."""
     model = seed_case_1
@@ -58,6 +59,7 @@ def test_sweep_bands_lie_inside_the_traced_boundary(sweep_map, seed_case_1):
         assert edges[1] - 5 - 1e-9 <= band[1] <= edges[1] + 1e-9, (value, band, edges)
 
 
+@pytest.mark.heavy
 def test_results_do_not_depend_on_the_number_of_workers():
     axes = [parse_grid("kappa=0.18:0.22:3")]
     one = parameter_map("double-mesh-helical", axes, SETTINGS, workers=1)
@@ -69,6 +71,7 @@ def test_results_do_not_depend_on_the_number_of_workers():
         assert a["dynamic_factor"] == b["dynamic_factor"]
 
 
+@pytest.mark.heavy
 def test_a_failed_task_is_listed_and_never_loses_the_others(monkeypatch, tmp_path):
     real = maps._compute
 
@@ -97,6 +100,7 @@ def test_a_failed_task_is_listed_and_never_loses_the_others(monkeypatch, tmp_pat
     assert rows[0].startswith("kappa,status,fold_hz") and len(rows) == 4 and ",failed," in rows[2]
 
 
+@pytest.mark.heavy
 def test_a_map_on_a_separately_started_scheduler_and_worker(tmp_path):
     """What a user does with a real cluster: `dask scheduler` and `dask worker` processes, then --scheduler."""
     file = tmp_path / "scheduler.json"
@@ -126,6 +130,7 @@ def test_a_map_on_a_separately_started_scheduler_and_worker(tmp_path):
                 process.wait(timeout=30)
 
 
+@pytest.mark.heavy
 def test_an_unreachable_scheduler_is_a_one_line_error_within_seconds(capsys):
     start = time.perf_counter()
     code = main(["map", "double-mesh-helical", "--grid", "kappa=0.19,0.21", "--fmin", "1300", "--fmax", "1500",

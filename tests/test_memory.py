@@ -41,6 +41,7 @@ def test_estimates_hold_the_dense_jacobians():
     assert shooting.memory_estimate(10, 24, 200, 4, 1) >= 8 * 8 * m * m + 8 * 200 * 34
 
 
+@pytest.mark.heavy
 def test_the_hb_estimate_bounds_a_measured_peak():
     """duffing at H = 400: the peak of the arrays allocated during a continuation stays below the estimate."""
     from modelgen.analyses.hb import frequency_response

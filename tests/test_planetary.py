@@ -69,6 +69,7 @@ def expected_modes(n: int) -> list[tuple[float, str]]:
     return sorted(rows)
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("n", sorted(PUBLISHED))
 def test_lin_parker_1999_frequencies_types_and_multiplicities(lin_parker, n):
     _, result = lin_parker[n]
@@ -128,6 +129,7 @@ def _model_of(top, values) -> Model:
     return Model(definition_from_lagrangian(topology_to_lagrangian(top, symbols, numbers)), values)
 
 
+@pytest.mark.heavy
 def test_unequal_spacing_splits_the_translational_pairs():
     """The pairs are a symmetry property: move one planet and they split."""
     values = load_model("planetary", {**LIN_PARKER, "n_planets": 3, "mesh_phasing": "off"}).values
@@ -139,6 +141,7 @@ def test_unequal_spacing_splits_the_translational_pairs():
     assert "mixed" in result.mode_types
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("n", [3, 4])
 def test_rigid_bearings_and_fixed_ring_give_the_torsional_planetary_model(n):
     """Hand model: u_s, u_c, u_1..u_N with delta_sn = u_s + u_n - u_c cos a_s, delta_rn = -u_n - u_c cos a_r;
@@ -197,6 +200,7 @@ def test_static_load_sharing_of_equally_spaced_planets(lin_parker):
         assert forces[name] == pytest.approx(hand, rel=1e-9)
 
 
+@pytest.mark.heavy
 def test_one_planet_statics_with_unequal_pressure_angles():
     """Torque balances hold whatever the geometry: r_s F_s = T_sun, r_p F_s = r_p F_r."""
     model = load_model("planetary", {"n_planets": 1, "alpha_ring_deg": 20.0, "T_sun": 40.0})
@@ -208,6 +212,7 @@ def test_one_planet_statics_with_unequal_pressure_angles():
 
 # One planet: 12 physical coordinates; springs: 2 meshes, 2 x 3 central bearings, 2 planet bearing
 # directions, 1 ring support, all independent, so rigid-body modes = 12 - springs.
+@pytest.mark.heavy
 @pytest.mark.parametrize("overrides, rigid", [
     ({}, 12 - 11),                                        # ring held: the reducer's rotation
     ({"k_torsion_ring": 0.0}, 12 - 10),                   # and the whole set turning together
@@ -233,6 +238,7 @@ def _stiffness_functions(model: Model) -> dict[str, callable]:
     return out
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("n, z_sun, z_ring", [(5, 27, 93), (4, 30, 90), (3, 26, 94)])
 def test_mesh_phasing_is_parker_and_lins(n, z_sun, z_ring):
     """Mesh n lags mesh 1 by gamma_sn = frac(Z_s psi_n / 2 pi) mesh periods on the sun and by
@@ -255,6 +261,7 @@ def test_mesh_phasing_is_parker_and_lins(n, z_sun, z_ring):
         np.testing.assert_allclose(off[f"u_sp{j}"](t, omega), off["u_sp1"](t, omega), rtol=1e-12)
 
 
+@pytest.mark.heavy
 def test_planets_that_cannot_be_assembled_are_rejected(capsys):
     with pytest.raises(ModelDefinitionError, match="divisible by 7"):
         load_model("planetary", {"n_planets": 7}).spec
@@ -273,6 +280,7 @@ def test_modes_json_repeats_repeated_frequencies_and_gives_types(lin_parker):
     assert data["frequencies_hz"][0] == data["frequencies_hz"][1] and data["multiplicities"][0] == 2
 
 
+@pytest.mark.heavy
 def test_example_topology_file_is_the_builtin_three_planet_set(lin_parker):
     from pathlib import Path
 
@@ -300,6 +308,7 @@ def test_builtin_parameter_names_are_the_issues():
     assert all(name in table for name in BUILTIN_NAMES)
 
 
+@pytest.mark.heavy
 @pytest.mark.skipif(shutil.which("make") is None or shutil.which("gcc") is None, reason="needs make and gcc")
 def test_exported_c_example_integrates_the_loaded_model(tmp_path):
     """The stand-alone RK4 example of a one-planet set ends where RK4 on the loaded functions ends."""

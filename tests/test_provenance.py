@@ -57,6 +57,7 @@ def test_sweep_files_carry_provenance(tmp_path, capsys, suffix):
         assert header[-1].startswith("# provenance: {") and json.loads(header[-1][len("# provenance: "):])
 
 
+@pytest.mark.heavy
 def test_continuation_and_other_results_carry_provenance(tmp_path, capsys):
     duffing = load_model("duffing")
     runs = {
@@ -78,6 +79,7 @@ def test_continuation_and_other_results_carry_provenance(tmp_path, capsys):
         assert provenance["numerics"] == {"backend": "virtual machine"}  # statics and modes run on it
 
 
+@pytest.mark.heavy
 def test_loadshare_rows_carry_provenance_of_every_case(tmp_path, capsys):
     out = tmp_path / "rows.csv"
     argv = ["loadshare", "double-mesh-helical", "--fm", "550", "--settle-periods", "20", "--record-periods", "2",
@@ -90,6 +92,7 @@ def test_loadshare_rows_carry_provenance_of_every_case(tmp_path, capsys):
     assert len(stored.data["rows"]) == 4 and stored.data["rows"][0]["case"] == "I"
 
 
+@pytest.mark.heavy
 def test_results_made_differently_are_told_apart(tmp_path, capsys):
     paths = []
     for gamma in ("0.2", "0.3"):
@@ -104,6 +107,7 @@ def test_results_made_differently_are_told_apart(tmp_path, capsys):
     assert same == []
 
 
+@pytest.mark.heavy
 def test_a_python_model_is_identified_by_its_serialised_functions(tmp_path):
     script = ("import sys; from modelgen.pipeline import load_model; from modelgen.provenance import equations_hash;"
               f"print(*equations_hash(load_model({PENDULUM!r}, dict(F=float(sys.argv[1])))))")

@@ -33,6 +33,7 @@ def _rerun(capsys, path) -> tuple[int, list[str]]:
     return code, captured.out.strip().splitlines()
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("suffix", [".csv", ".npz"])
 def test_an_untouched_result_reproduces(tmp_path, capsys, suffix):
     out = tmp_path / f"sweep{suffix}"
@@ -68,6 +69,7 @@ def test_a_changed_setting_shows_in_the_provenance(tmp_path, capsys):
     assert code == 0 and "versions.numpy: '0.0' -> " in lines[1]
 
 
+@pytest.mark.heavy
 def test_a_partial_result_is_compared_with_the_beginning_of_the_rerun(tmp_path, capsys):
     out = tmp_path / "sweep.json"
     assert main([*SWEEP, "--out", str(out)]) == 0

@@ -34,6 +34,7 @@ def _refused(capsys, argv, *fragments):
         assert fragment in err, err
 
 
+@pytest.mark.heavy
 def test_other_settings_parameters_or_commands_are_refused(sweep_file, capsys, tmp_path):
     other = list(SWEEP)
     other[other.index("--n") + 1] = "7"
@@ -46,6 +47,7 @@ def test_other_settings_parameters_or_commands_are_refused(sweep_file, capsys, t
     _refused(capsys, [*SWEEP, "--resume", str(hb_file)], "'modelgen hb'")
 
 
+@pytest.mark.heavy
 def test_files_that_cannot_be_resumed_are_refused(capsys, tmp_path):
     printed = tmp_path / "printed.json"
     assert main([*HB, "--json"]) == 0

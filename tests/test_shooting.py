@@ -49,6 +49,7 @@ def test_principal_parametric_band(pressed):
     assert np.allclose(doublings, exact, rtol=1e-6)
 
 
+@pytest.mark.heavy
 def test_duffing_folds_agree_with_harmonic_balance_at_large_h():
     model = load_model("duffing", {"zeta": 0.05, "gamma": 0.1, "F": 0.3})
     shot = shooting_response(model, 0.5, 2.5, steps=400, switch=False)[0]
@@ -59,6 +60,7 @@ def test_duffing_folds_agree_with_harmonic_balance_at_large_h():
     assert np.allclose(f_shoot, f_hb, rtol=1e-6)
 
 
+@pytest.mark.heavy
 def test_fold_converges_at_fourth_order_in_the_steps():
     """Smooth model: the shooting fold frequency error falls as N^-4 (reference N = 800)."""
     model = load_model("duffing", {"zeta": 0.05, "gamma": 0.1, "F": 0.3})
@@ -72,6 +74,7 @@ def test_fold_converges_at_fourth_order_in_the_steps():
     assert slope > 3.5, (errors, slope)
 
 
+@pytest.mark.heavy
 def test_period_doubling_cascade_with_branch_switching():
     """Strongly forced clearance oscillator: period 1 -> 2 -> 4. The period doublings of the period-1 and
     period-2 branches are where the multipliers of SciPy's flow (DOP853 with its variational equation, orbits
@@ -113,6 +116,7 @@ def test_bad_shooting_settings(args):
         check_shooting(*args)
 
 
+@pytest.mark.heavy
 def test_switched_branch_starts_at_its_period_doubling():
     """The period-2 branch is traced from its PD onwards, even with a large continuation step.
 
@@ -134,6 +138,7 @@ def seed_folds_window(seed_case_1):
     return seed_case_1, seed_case_1.omega_from_hz(1370), seed_case_1.omega_from_hz(1450)
 
 
+@pytest.mark.heavy
 def test_seed_fold_converges_at_fourth_order_with_event_location_and_second_without(seed_folds_window):
     """The lower fold (1383.8 Hz), where the teeth start to separate, against steps per period. Reference: the
     same shooting at 3200 steps (its error is below 1e-11 by the fitted N^-4 law)."""
@@ -155,6 +160,7 @@ def test_seed_fold_converges_at_fourth_order_with_event_location_and_second_with
     assert 1.3 < slopes[False] < 2.7, slopes
 
 
+@pytest.mark.heavy
 def test_each_jump_is_one_fold_at_kappa_022():
     """The issue's example: with kappa = 0.22 fixed-step shooting reported three folds at 1311.77-1311.85 Hz."""
     model = load_model("double-mesh-helical", {"kappa": 0.22})
@@ -180,6 +186,7 @@ def test_multiple_shooting_finds_the_single_shooting_folds(seed_folds_window):
     assert unstable and all(a[0] - 1e-6 <= f <= a[1] + 1e-6 for f in unstable)  # the middle branch, no other
 
 
+@pytest.mark.heavy
 def test_seed_period_two_branch_is_born_and_ends_at_the_period_doublings(seed_case_1):
     """Case I, 3100-3300 Hz: the branch switched at the first period doubling (near 3193 Hz) is a genuine
     period-2 orbit of the model's flow, checked with SciPy's DOP853 instead of the shooting's RK4 map (it closes

@@ -11,6 +11,7 @@ from scipy.integrate import solve_ivp
 from modelgen import load_model
 from modelgen.cli import main
 from modelgen.errors import SolveError
+from modelgen.numeric.codegen import NO_COMPILER
 from modelgen.solvers.integrate import IntegrationSettings
 from modelgen.analyses.steady import simulate
 from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
@@ -20,6 +21,7 @@ from test_reduce import dead_zone, seed_accelerations, seed_relative_matrix  # t
 QUICK = IntegrationSettings(settle_periods=40, record_periods=4, steps_per_period=100)
 
 
+@pytest.mark.heavy
 def test_simulate_seed_mesh_forces_and_dynamic_factors_against_the_hand_built_train(seed_case_1):
     """550 Hz, case I: the largest elastic mesh force k(t) f(u) over the recorded periods against the paper's six
     equations written out by hand in physical coordinates (tests/test_reduce.py), integrated by SciPy's DOP853
@@ -67,6 +69,7 @@ def test_case_two_shares_load_equally_in_motion(seed_case_2):
     assert first.share_mean == pytest.approx(0.5, abs=1e-9)
 
 
+@pytest.mark.heavy
 def test_linear_regime_sweep_matches_closed_form_frequency_response():
     """Duffing with gamma = 0: max x = F / sqrt((1 - W^2)^2 + (2 zeta W)^2) at every frequency."""
     model = load_model("duffing", {"gamma": 0.0, "zeta": 0.1, "F": 0.2})
@@ -99,6 +102,7 @@ def test_sweep_both_directions_find_the_duffing_hysteresis():
     assert down_jump.f_to_hz < up_jump.f_from_hz              # the hysteresis loop has width
 
 
+@pytest.mark.heavy
 def test_sweep_band_lies_between_the_hb_folds():
     """Hardening Duffing: the band where up and down sweeps differ is the HB branch's multi-valued band."""
     from modelgen.analyses.hb import frequency_response
@@ -139,6 +143,7 @@ def _run(capsys, argv):
     return code, out, err
 
 
+@pytest.mark.heavy
 def test_cli_simulate_json_is_the_api_result(capsys, tmp_path, seed_case_1):
     """Every coordinate's extremes, the mesh forces and the dynamic factors in the JSON are those of the Python
     API for the same settings (the API's are checked against the hand-built train above)."""
@@ -205,9 +210,11 @@ def test_cli_sweep_files_are_the_api_result(capsys, tmp_path):
 def test_cli_bad_dynamics_input_is_one_line(capsys, argv):
     code, _, err = _run(capsys, argv)
     assert code != 0
+    err = err.removeprefix(NO_COMPILER + "\n")  # a machine without a C compiler is told once, then the error
     assert err.startswith("modelgen: error:") and err.count("\n") == 1
 
 
+@pytest.mark.heavy
 def test_cli_divergence_reports_frequency_and_time(capsys):
     code, _, err = _run(capsys, ["simulate", "duffing", "--set", "gamma=-1", "--set", "zeta=0", "--set", "F=5",
                                  "--omega", "1", "--steps-per-period", "40"])
