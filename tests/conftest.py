@@ -18,7 +18,7 @@ def pytest_configure(config):
 def pytest_collection_modifyitems(config, items):
     """Without a C compiler modelgen falls back to the CasADi virtual machine, which these tests would take
     hours on; the fallback itself is tested (test_faults, test_integrate, test_kernel, test_codegen)."""
-    if find_compiler() is not None:
+    if find_compiler() is not None or os.environ.get("MODELGEN_TEST_HEAVY") == "1":
         return
     skip = pytest.mark.skip(reason="no C compiler: too slow on the CasADi virtual machine")
     for item in items:

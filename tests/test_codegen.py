@@ -102,7 +102,6 @@ def test_generation_is_deterministic_in_process(spur_pair, seed_case_1):
         assert rebuilt == first
 
 
-@pytest.mark.heavy
 def test_generation_is_deterministic_across_hash_seeds(hash_runs, spur_pair):
     result, keys = hash_runs
     spur = [result(k) for k in keys if k[0] == "spur-pair"]
@@ -186,7 +185,6 @@ def compiler_calls(monkeypatch):
     return calls
 
 
-@pytest.mark.heavy
 @pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 def test_cache_reuses_the_library_and_keys_on_flags(spur_pair, fresh_cache, compiler_calls):
     generated = generate_source(spur_pair.casadi)
@@ -268,7 +266,6 @@ def test_compiler_that_writes_nothing_is_an_error(spur_pair, fresh_cache):
 # --------------------------------------------------------------------------- damaged cache
 
 
-@pytest.mark.heavy
 @pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 @pytest.mark.parametrize("damage", ["truncate", "flip", "no checksum"])
 def test_damaged_library_is_rebuilt_once_with_a_warning(spur_pair, fresh_cache, compiler_calls, damage):
@@ -292,7 +289,6 @@ def test_damaged_library_is_rebuilt_once_with_a_warning(spur_pair, fresh_cache, 
     assert len(compiler_calls) == 2 and len(messages) == 1, "an intact library was rebuilt"
 
 
-@pytest.mark.heavy
 @pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 def test_library_that_fails_to_load_is_rebuilt(spur_pair, fresh_cache, compiler_calls):
     generated = generate_source(spur_pair.casadi)
@@ -311,7 +307,6 @@ def test_library_that_fails_to_load_is_rebuilt(spur_pair, fresh_cache, compiler_
                                rtol=1e-13)
 
 
-@pytest.mark.heavy
 @pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
 def test_unwritable_cache_falls_back_to_a_temporary_directory(spur_pair, tmp_path, monkeypatch, compiler_calls):
     blocker = tmp_path / "a-file"
@@ -381,7 +376,6 @@ def _sympy_si_rhs(model):
     return lambda t, x, omega: evaluate(t, x, [omega, *values])
 
 
-@pytest.mark.heavy
 @pytest.mark.skipif(shutil.which("make") is None or shutil.which("gcc") is None, reason="needs make and gcc")
 def test_standalone_example_matches_python_rk4(seed_case_1, tmp_path):
     model = seed_case_1

@@ -398,7 +398,6 @@ def seed_per_element():
     return {case: load_model("double-mesh-helical", {**overrides, "case": case}).symbolic for case in ("I", "II")}
 
 
-@pytest.mark.heavy
 @pytest.mark.parametrize("case", ["I", "II"])
 def test_seed_equations_equal_the_papers_numerically(seed_per_element, case):
     model = seed_per_element[case].expand_definitions()
@@ -443,7 +442,6 @@ def _mesh_law_coefficient(force: sp.Expr, deflection: sp.Expr) -> sp.Expr:
     return sp.expand(force).coeff(laws[0]) if laws else sp.Integer(0)
 
 
-@pytest.mark.heavy
 def test_seed_axial_equations_carry_opposite_helix_terms(seed_case_1):
     """Paper: m1 z1'' + ... + k1 f(u1) sin(b) - k2 f(u2) sin(b) = 0 (and the reverse for z2)."""
     model = seed_case_1.symbolic
@@ -501,7 +499,6 @@ def test_square_stiffness_is_the_square_waves_fourier_series(n_terms):
     assert np.allclose(got, want, rtol=1e-8)
 
 
-@pytest.mark.heavy
 def test_square_stiffness_series_approaches_the_square_wave():
     spec = load_model("spur-pair", {"stiffness": "square", "n_fourier": 200}).spec
     (k_def,) = [v for k, v in spec.definitions if str(k) == "k_u1(t)"]
@@ -520,7 +517,6 @@ def test_sine_stiffness(spur_pair):
 # --------------------------------------------------------------------------- no distributions, no derivatives
 
 
-@pytest.mark.heavy
 @pytest.mark.parametrize("overrides", [
     {}, {"mesh_damping": "contact"}, {"stiffness": "square", "n_fourier": 3}, {"case": "II"},
 ])

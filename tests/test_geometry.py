@@ -43,7 +43,6 @@ def lateral_pair() -> Model:
     return load_model("spur-pair-lateral", PAIR)
 
 
-@pytest.mark.heavy
 def test_lateral_pair_has_six_coordinates_and_one_rigid_body_mode(lateral_pair):
     assert [q.name for q in lateral_pair.spec.coordinates] == ["theta_p", "theta_g", "x_p", "y_p", "x_g", "y_g"]
     assert lateral_pair.reduced.state_names == ("u1", "b_p_x", "b_p_y", "b_g_x", "b_g_y")
@@ -89,7 +88,6 @@ def _lateral_pair_topology(values) -> Topology:
     )
 
 
-@pytest.mark.heavy
 def test_stiff_bearings_approach_the_torsional_frequency():
     P = PAIR
     stiff = modes(load_model("spur-pair-lateral", {**P, "k_bearing_1": 1e15, "k_bearing_2": 1e15}))
@@ -170,7 +168,6 @@ def test_internal_pair_frequency_and_statics():
     assert model.static().mesh_force_n == pytest.approx((P["T"] / P["r_p"],), rel=1e-9)
 
 
-@pytest.mark.heavy
 def test_internal_mesh_force_pushes_the_pinion_towards_the_ring_centre():
     """On the pitch point (beyond p's centre, on +x) p pushes the ring outwards (+x) and along +y."""
     P = INTERNAL

@@ -260,7 +260,6 @@ def test_static_solution_equals_hand_statics(request, fixture, case, values):
         assert result.coordinates[name] == pytest.approx(deflections[name], rel=1e-9, abs=1e-9 * scale)
 
 
-@pytest.mark.heavy
 def test_mesh_with_a_larger_backlash_stays_in_its_gap():
     """w_2 = 1 mm: mesh 2 never closes under the static load, so mesh 1 carries everything,
     F1 = T1 / (r1 cos(beta)), and the shafts are not twisted."""
@@ -319,7 +318,6 @@ def test_spur_pair_override_moves_the_frequency_as_sqrt_k():
     assert modes_of(model).frequencies_hz == pytest.approx([np.sqrt(1e9 / m_e) / (2 * np.pi)], rel=1e-12)
 
 
-@pytest.mark.heavy
 def test_seed_stiffness_override_scales_every_frequency(seed_case_1):
     """Every stiffness times 4 (inertia unchanged): K -> 4 K, so each frequency doubles."""
     stiff = load_model("double-mesh-helical", parse_assignments(["k_mesh=2e9", "k_shaft=4e9", "k_axial=4e9"]))

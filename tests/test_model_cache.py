@@ -79,7 +79,6 @@ def test_intact_file_is_used_and_its_checksum_covers_every_field(fresh_cache):
     assert model_cache.load(model.derivation_key, "casadi") is None
 
 
-@pytest.mark.heavy
 def test_a_zero_stiffness_is_a_different_derivation(fresh_cache):
     """A zero bearing stiffness removes a spring (a floating centre, one more rigid-body mode): the cached
     equations of the supported train must not be reused for it."""

@@ -177,7 +177,6 @@ def seed_stiff_mesh_1():
     return load_model("double-mesh-helical", {"case": "II", "k_mesh_1": "1e9"})
 
 
-@pytest.mark.heavy
 def test_element_override_enters_the_parameter_vector(seed_stiff_mesh_1):
     names = seed_stiff_mesh_1.casadi.parameter_names
     defaults = dict(zip(names, seed_stiff_mesh_1.casadi.parameter_defaults))
@@ -187,7 +186,6 @@ def test_element_override_enters_the_parameter_vector(seed_stiff_mesh_1):
     assert seed_stiff_mesh_1.parameters()["k_mesh_1"] == 1e9
 
 
-@pytest.mark.heavy
 def test_element_override_changes_only_that_mesh_in_statics(seed_stiff_mesh_1):
     """Case II shares equally when the meshes are equal; a stiffer mesh 1 takes more, as the hand
     statics with k1 = 1e9, k2 = 5e8 say."""

@@ -105,7 +105,6 @@ def elastic_frequencies_hz(M: np.ndarray, K: np.ndarray, rigid: int) -> np.ndarr
     return np.sqrt(eigenvalues[rigid:]) / (2 * np.pi)
 
 
-@pytest.mark.heavy
 def test_valid_topology_passes_and_derives():
     """Three gears, a shaft and an axial body with two gears: coordinates, one rigid-body mode (th_p = 1,
     th_g = th_q = -r1/r2) and the four natural frequencies of the hand-built eigenproblem."""
@@ -125,7 +124,6 @@ def test_valid_topology_passes_and_derives():
     assert modes(model).frequencies_hz == pytest.approx(elastic_frequencies_hz(M, K, 1), rel=1e-9)
 
 
-@pytest.mark.heavy
 def test_mesh_written_with_its_gears_swapped_and_the_hand_flipped():
     """Mesh g-p with g left-handed is the same mesh as p-g with p right-handed: u = cos(b)(r_g th_g + r_p th_p)
     - sin(b)(z_B - z_A). Same frequencies (the hand eigenproblem) and the closed-form statics of both:
@@ -215,7 +213,6 @@ def test_physical_ranges(name, bad, fragment):
     assert_one_line_error(excinfo, fragment)
 
 
-@pytest.mark.heavy
 @pytest.mark.parametrize("name, edge", [("w", 0.0), ("beta", 0.0), ("beta", 89.9), ("zeta", 0.0), ("kappa", 0.0)])
 def test_range_edges_that_are_allowed(name, edge):
     """Edge values pass validation and the model derived there has the hand eigenproblem's frequencies."""
@@ -417,7 +414,6 @@ value = 110.0
 """
 
 
-@pytest.mark.heavy
 @pytest.mark.parametrize("hand, h", [("right", 1.0), ("left", -1.0)])
 def test_file_hand_gives_the_mirror_image_axial_coupling(tmp_path, hand, h):
     """Helical pair on two axial bodies, gear p right- or left-handed. Hand model in (th_p, th_g, z_A, z_B):
@@ -482,7 +478,6 @@ def two_loop_relative_matrix() -> tuple[list[str], np.ndarray]:
     return labels, np.array(rows)
 
 
-@pytest.mark.heavy
 def test_two_independent_loops_rank_dependencies_and_frequencies(tmp_path):
     """Seven relative coordinates on six rotations of a connected train: one rigid rotation, rank 6 - 1 = 5,
     7 - 5 = 2 dependencies (one per loop). Meshes are preferred, then shafts in order, so u_b12 and u_b23 are
@@ -671,7 +666,6 @@ def example_model():
     return load_model(str(EXAMPLE))
 
 
-@pytest.mark.heavy
 def test_example_file_gives_the_builtin_reduced_dynamics(seed_case_1, example_model):
     """Scaled rhs and outputs of the example file and of the built-in case I agree at random
     states and random parameter values (parameter vectors mapped by name)."""
@@ -829,7 +823,6 @@ def planet_file(tmp_path: Path, text: str | None = None, **changes) -> Path:
     return path
 
 
-@pytest.mark.heavy
 def test_planetary_file_reads_and_reduces(tmp_path):
     model = load_model(str(planet_file(tmp_path)))
     names = [q.name for q in model.spec.coordinates]
@@ -921,7 +914,6 @@ def test_a_coordinate_that_cannot_change_is_reported():
     assert_one_line_error(excinfo, "stretch of spring s cannot change")
 
 
-@pytest.mark.heavy
 def test_a_dependency_on_equal_parameter_values_is_reported(tmp_path):
     """Per-mesh pressure angles that happen to be equal keep the reducer's rigid rotation; the dependency
     that follows holds at those values only, and derive says so."""
@@ -930,7 +922,6 @@ def test_a_dependency_on_equal_parameter_values_is_reported(tmp_path):
     assert len(load_model(str(planet_file(tmp_path)), {"alpha_deg_sp2": 20.0}).reduced.rigid_body_modes) == 0
 
 
-@pytest.mark.heavy
 def test_rank_choice_at_unequal_parameter_values_survives_the_derivation_cache(tmp_path, monkeypatch):
     """Equal pressure angles keep the set's rigid rotation; with alpha_sp2 = 20 deg there is none and the set
     has one more state. A cold cache gives that; a cache warmed by the equal-angle model must give the same."""

@@ -19,7 +19,6 @@ import io
 import tempfile
 from pathlib import Path
 
-import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 from modelgen.cli import main
@@ -119,7 +118,6 @@ def _derive(text: str) -> tuple[int, str]:
         return code, err.getvalue()
 
 
-@pytest.mark.heavy
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(topologies())
 def test_random_valid_topology_files_derive(text):
@@ -127,7 +125,6 @@ def test_random_valid_topology_files_derive(text):
     assert code == 0 and err == "", f"{err}\n--- file ---\n{text}"
 
 
-@pytest.mark.heavy
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(damaged())
 def test_random_damaged_topology_files_end_in_one_line(text):
@@ -139,7 +136,6 @@ def test_random_damaged_topology_files_end_in_one_line(text):
         assert len(lines) == 1 and lines[0].startswith("modelgen: error: "), f"{err}\n--- file ---\n{text}"
 
 
-@pytest.mark.heavy
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(non_finite())
 def test_a_non_finite_number_in_any_parameter_field_is_refused(text):
