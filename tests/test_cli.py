@@ -607,7 +607,12 @@ def test_a_stalled_continuation_exits_1_and_keeps_its_branch(capsys, tmp_path):
     assert len(omega) > 50 and omega[0] == 0.5 and np.all(np.diff(omega) > 0) and 1.5 - 1e-3 < omega[-1] <= 1.5
     exact = 0.2 * np.sqrt(1.5 - omega) / np.hypot(1 - omega**2, 0.2 * omega)
     amplitude = np.array([pt["amplitudes"]["x"] for pt in data["branch"]])
-    # half the range of 128 samples is low by at most 1 - cos(pi / 128); the corrector accepts residuals to 1e-7
+    # half the range of 128 samples is low by at most 1 - cos(pi / 128); the corrector accepts residuals to 1e-7.
+    # Within 1e-6 of W = 1.5 the exact amplitude changes by more than that over the corrector's tolerance in W
+    # (d sqrt(1.5 - W) / dW is unbounded), so the comparison stops there.
+    away = 1.5 - omega > 1e-6
+    assert np.count_nonzero(~away) < 10
+    amplitude, exact = amplitude[away], exact[away]
     assert np.all(amplitude <= exact + 1e-7) and np.all(amplitude >= exact * np.cos(np.pi / 128) - 1e-7)
 
 

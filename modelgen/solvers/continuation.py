@@ -55,8 +55,8 @@ class Settings:
     max_steps: int = 5000
     newton_tol: float = 1e-10
     newton_max_iter: int = 10
-    chord_max_iter: int = 12     # corrector iterations on the factorised Jacobian of the last point
-    target_iterations: int = 8   # corrector iterations per step the step size aims at (chord: linear rate)
+    chord_max_iter: int = 12     # quasi-Newton iterations from the inverse Jacobian of the last point
+    target_iterations: int = 10  # corrector iterations per step the step size aims at
     lam_scale: float = 1.0
     locate_tol: float = 1e-10
     max_correction: float = 1.0  # a corrector that moves further than this times ds from the predictor ...
@@ -210,7 +210,7 @@ class _Corrector:
             return None
 
     def correct(self, u_pred, t, chord=None):
-        """[R(u); t . (u - u_pred)] = 0 by the chord method on ``chord`` (one residual per iteration), or
+        """[R(u); t . (u - u_pred)] = 0 by Broyden's method from ``chord`` (one residual per iteration), or
         by Newton if there is none or it does not contract; returns (u, iterations) or None."""
         if chord is not None:
             result = self._chord(u_pred, t, chord)
@@ -228,8 +228,12 @@ class _Corrector:
         return bool(np.max(np.abs(R)) < 1e3 * self.settings.newton_tol * (1 + np.max(np.abs(u))))
 
     def _chord(self, u_pred, t, inverse):
+        """Quasi-Newton from the inverse of the last point's bordered Jacobian: each iteration costs one
+        residual, and a rank-one (Broyden) update of a copy of the inverse by the step and the change of the
+        residual makes the rate superlinear instead of the chord's linear one."""
         u = u_pred.copy()
-        previous = np.inf
+        B = inverse.copy()
+        previous, F_old, du = np.inf, None, None
         for it in range(1, self.settings.chord_max_iter + 1):
             x, lam = self.split(u)
             try:
@@ -238,14 +242,20 @@ class _Corrector:
                 return None
             if not np.all(np.isfinite(R)):
                 return None
-            du = -(inverse @ np.concatenate([R, [t @ (u - u_pred)]]))
+            F = np.concatenate([R, [t @ (u - u_pred)]])
+            if F_old is not None:  # "good" Broyden on the inverse: B dF = du afterwards
+                BdF = B @ (F - F_old)
+                denominator = float(du @ BdF)
+                if abs(denominator) > 1e-14 * np.linalg.norm(du) * np.linalg.norm(BdF):
+                    B += np.outer((du - BdF) / denominator, du @ B)
+            du = -(B @ F)
             step = float(np.max(np.abs(du)))
             if it > 1 and step > 0.5 * previous:
                 return None  # not contracting: a full Newton step instead
             u = u + du
             if self._converged(u, step):
                 return u, it
-            previous = step
+            previous, F_old = step, F
         return None
 
     def _newton(self, u_pred, t):
