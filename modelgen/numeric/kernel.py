@@ -210,6 +210,20 @@ def _vector(values, size: int, what: str) -> np.ndarray:
     return array
 
 
+class OnKernel:
+    """For solvers that evaluate a model through ``self.kernel``: the model and the backend it runs on."""
+
+    kernel: "Kernel | PythonKernel"
+
+    @property
+    def model(self) -> CasadiModel:
+        return self.kernel.model
+
+    @property
+    def backend(self) -> str:
+        return self.kernel.backend
+
+
 class Kernel:
     """The compiled kernel of one model (``backend == "c"``) or its Python twin (``"vm"``).
 

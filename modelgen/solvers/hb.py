@@ -43,7 +43,7 @@ import numpy as np
 from ..errors import SolveError
 from ..memory import format_bytes, require
 from ..numeric.kernel import (BATCH_FWD, BATCH_JAC, BATCH_RHS, BATCH_RHS_MODE, BATCH_SWITCH,
-                              BATCH_SWITCH_JAC, Kernel)
+                              BATCH_SWITCH_JAC, Kernel, OnKernel)
 from .stability import hill_exponents, multipliers_from_exponents
 
 STABILITY_METHODS = ("monodromy", "hill")
@@ -180,7 +180,7 @@ class Quadrature:
 
 
 @dataclass(frozen=True)
-class HarmonicBalance:
+class HarmonicBalance(OnKernel):
     """The HB residual of one model at (H, N, nu) on its kernel, with Jacobians and stability."""
 
     kernel: Kernel
@@ -207,14 +207,6 @@ class HarmonicBalance:
             grid=grid, grid_basis=basis(H, grid), scale=np.r_[1 / (2 * np.pi), np.full(2 * H, 1 / np.pi)],
             affine=_affine_switches(self.kernel), gauss={},
         )
-
-    @property
-    def model(self):
-        return self.kernel.model
-
-    @property
-    def backend(self) -> str:
-        return self.kernel.backend
 
     @property
     def n_dof(self) -> int:

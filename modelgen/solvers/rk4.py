@@ -18,7 +18,8 @@ import numpy as np
 
 from ..errors import SolveError
 from ..numeric.casadi_model import CasadiModel
-from ..numeric.kernel import BATCH_OUTPUTS, Kernel, KernelError, PythonKernel, build_kernel_functions, load_kernel
+from ..numeric.kernel import (BATCH_OUTPUTS, Kernel, KernelError, OnKernel, PythonKernel, build_kernel_functions,
+                             load_kernel)
 
 MIN_STEPS_PER_PERIOD = 20
 DEFAULT_BLOCK = 10
@@ -39,7 +40,7 @@ def check_steps(steps_per_period: int) -> None:
 
 
 @dataclass(frozen=True)
-class PeriodMaps:
+class PeriodMaps(OnKernel):
     """Period maps of one model at N steps per period, on a compiled (or Python) kernel."""
 
     kernel: Kernel
@@ -49,14 +50,6 @@ class PeriodMaps:
 
     def __post_init__(self) -> None:
         check_steps(self.steps_per_period)
-
-    @property
-    def model(self) -> CasadiModel:
-        return self.kernel.model
-
-    @property
-    def backend(self) -> str:
-        return self.kernel.backend
 
     @property
     def step(self) -> float:

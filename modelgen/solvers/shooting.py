@@ -27,12 +27,12 @@ import numpy as np
 
 from ..errors import SolveError
 from ..memory import format_bytes, require
-from ..numeric.kernel import Kernel
+from ..numeric.kernel import Kernel, OnKernel
 from .rk4 import IntegrationError, check_steps
 
 
 @dataclass(frozen=True)
-class Shooting:
+class Shooting(OnKernel):
     """Shooting on one kernel: N steps per excitation period, m segments over nu periods."""
 
     kernel: Kernel
@@ -40,14 +40,6 @@ class Shooting:
     segments: int
     nu: int
     events: bool = True
-
-    @property
-    def model(self):
-        return self.kernel.model
-
-    @property
-    def backend(self) -> str:
-        return self.kernel.backend
 
     @property
     def n_states(self) -> int:
