@@ -24,7 +24,6 @@ the tasks need in memory is checked up front, for all local workers at once.
 
 from __future__ import annotations
 
-import csv
 import json
 import signal
 import threading
@@ -41,6 +40,7 @@ from ..errors import ModelgenError, SolveError
 from ..measures import REGIMES
 from ..params import Value
 from ..pipeline import load_model
+from ..results import write_rows
 
 METHODS = ("hb", "shoot", "sweep")
 
@@ -346,32 +346,23 @@ class MapResult:
     def write_csv(self, path: str | Path, provenance: dict | None = None) -> Path:
         """One row per grid point: the grid values, status, folds, bands, dynamic factors, regime fractions;
         ``# partial:`` and ``# provenance:`` header lines."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         meshes = sorted({m for r in self.records if r["status"] == "ok" for m in r["dynamic_factor"]})
-        header = [a.name for a in self.axes] + ["status", "fold_hz", "period_doubling_hz", "bands_hz"]
-        header += [f"dynamic_factor_{m}" for m in meshes] + [f"regime_{g.replace(' ', '_')}" for g in REGIMES]
-        header += ["seconds", "error"]
-        with atomic_file(path, "w", newline="") as handle:
-            handle.write(f"# modelgen map of {self.model} by {self.settings.method}: one row per grid point\n")
-            if self.partial:
-                handle.write(f"# partial: {self.partial}\n")
-            if provenance is not None:
-                handle.write(f"# provenance: {json.dumps(provenance)}\n")
-            writer = csv.writer(handle)
-            writer.writerow(header)
-            for r in self.records:
-                values = [a.values[i] for a, i in zip(self.axes, r["index"])]
-                ok = r["status"] == "ok"
-                row = values + [r["status"],
-                                ";".join(f"{f:.6f}" for f in r.get("fold_hz", [])),
-                                ";".join(f"{f:.6f}" for f in r.get("period_doubling_hz", [])),
-                                ";".join(f"{a:.4f}-{b:.4f}" for a, b in r.get("bands_hz", []))]
-                row += [f"{r['dynamic_factor'].get(m, float('nan')):.6g}" if ok else "" for m in meshes]
-                row += [f"{r['regime_fraction'][g]:.6g}" if ok else "" for g in REGIMES]
-                row += [f"{r['seconds']:.3f}", r["error"]]
-                writer.writerow(row)
-        return path
+        rows = []
+        for r in self.records:
+            ok = r["status"] == "ok"
+            row = {a.name: a.values[i] for a, i in zip(self.axes, r["index"])}
+            row.update(status=r["status"],
+                       fold_hz=";".join(f"{f:.6f}" for f in r.get("fold_hz", [])),
+                       period_doubling_hz=";".join(f"{f:.6f}" for f in r.get("period_doubling_hz", [])),
+                       bands_hz=";".join(f"{a:.4f}-{b:.4f}" for a, b in r.get("bands_hz", [])))
+            row.update({f"dynamic_factor_{m}": f"{r['dynamic_factor'].get(m, float('nan')):.6g}" if ok else ""
+                        for m in meshes})
+            row.update({f"regime_{g.replace(' ', '_')}": f"{r['regime_fraction'][g]:.6g}" if ok else ""
+                        for g in REGIMES})
+            row.update(seconds=f"{r['seconds']:.3f}", error=r["error"])
+            rows.append(row)
+        return write_rows(path, f"modelgen map of {self.model} by {self.settings.method}: one row per grid point",
+                          rows, self.partial, provenance)
 
 
 def map_tasks(reference: str, axes: Sequence[GridAxis], overrides: Mapping[str, Value] | None,
