@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable
 
 from .errors import ModelDefinitionError
-from .params import Parameter, ParameterTable, ParameterValues, nonnegative, positive
+from .params import Parameter, ParameterTable, ParameterValues, fraction, nonnegative, positive
 
 if TYPE_CHECKING:
     from .symbolic.lagrangian import LagrangianSpec
@@ -73,8 +73,7 @@ def _per_mesh(label: str) -> list[Parameter]:
     for i in ("1", "2"):
         rows += [
             positive(f"k_mesh_{i}", None, "N/m", f"mean stiffness of {label} {i}", inherits="k_mesh"),
-            Parameter(f"kappa_{i}", None, "", f"stiffness variation of {label} {i}", inherits="kappa",
-                      lower=0.0, upper=1.0, upper_open=True),
+            fraction(f"kappa_{i}", None, f"stiffness variation of {label} {i}", inherits="kappa"),
             nonnegative(f"w_{i}", None, "m", f"half backlash of {label} {i}", inherits="w"),
             Parameter(f"phase_{i}", 0.0, "rad", f"phase of the stiffness variation of {label} {i}"),
             nonnegative(f"zeta_mesh_{i}", None, "", f"damping ratio of {label} {i}", inherits="zeta_mesh"),
@@ -102,8 +101,7 @@ def _seed_table() -> ParameterTable:
             positive("k_axial", 1e9, "N/m", "axial support stiffness k_z"),
             nonnegative("w", 8e-5, "m", "half backlash"),
             Parameter("T1", 100.0, "N m", "input torque on gear a1"),
-            Parameter("kappa", 0.2, "", "stiffness variation coefficient k_v/k_a",
-                      lower=0.0, upper=1.0, upper_open=True),
+            fraction("kappa", 0.2, "stiffness variation coefficient k_v/k_a"),
             *MESH_COMMON,
             *per_mesh,
             positive("k_shaft_a", None, "N/m", "stiffness of shaft a (a1-a2)", inherits="k_shaft"),
@@ -131,7 +129,7 @@ def _pair_table(model: str, helical: bool) -> ParameterTable:
         positive("k_mesh", 5e8, "N/m", "mean mesh stiffness"),
         nonnegative("w", 8e-5, "m", "half backlash"),
         Parameter("T1", 100.0, "N m", "input torque on the pinion"),
-        Parameter("kappa", 0.2, "", "stiffness variation coefficient", lower=0.0, upper=1.0, upper_open=True),
+        fraction("kappa", 0.2, "stiffness variation coefficient"),
         Parameter("phase", 0.0, "rad", "phase of the stiffness variation"),
         *MESH_COMMON,
     ]
@@ -155,7 +153,7 @@ def _lateral_pair_table() -> ParameterTable:
         nonnegative("k_bearing", 1e9, "N/m", "isotropic bearing stiffness of both gears (0: floating)"),
         nonnegative("w", 8e-5, "m", "half backlash"),
         Parameter("T1", 100.0, "N m", "input torque on the pinion"),
-        Parameter("kappa", 0.2, "", "stiffness variation coefficient", lower=0.0, upper=1.0, upper_open=True),
+        fraction("kappa", 0.2, "stiffness variation coefficient"),
         Parameter("phase", 0.0, "rad", "phase of the stiffness variation"),
         *MESH_COMMON,
         nonnegative("zeta_bearing", None, "", "damping ratio of the bearings", inherits="zeta"),
@@ -179,7 +177,7 @@ def _two_stage_table() -> ParameterTable:
         positive("k_shaft", 1.9e7, "N/m", "intermediate shaft stiffness on the twist r2 (theta_2 - theta_3)"),
         nonnegative("w", 5e-5, "m", "half backlash"),
         Parameter("T1", 50.0, "N m", "input torque on gear 1"),
-        Parameter("kappa", 0.2, "", "stiffness variation coefficient", lower=0.0, upper=1.0, upper_open=True),
+        fraction("kappa", 0.2, "stiffness variation coefficient"),
         *MESH_COMMON,
         *_per_mesh("stage"),
     ]
@@ -225,7 +223,7 @@ def _planetary_table() -> ParameterTable:
                   kind="choice", choices=("on", "off")),
         Parameter("T_sun", 100.0, "N m", "input torque on the sun (the carrier carries the load)"),
         nonnegative("w", 5e-5, "m", "half backlash of every mesh"),
-        Parameter("kappa", 0.2, "", "stiffness variation of every mesh", lower=0.0, upper=1.0, upper_open=True),
+        fraction("kappa", 0.2, "stiffness variation of every mesh"),
         *MESH_COMMON,
         nonnegative("zeta_bearing", None, "", "damping ratio of the bearings", inherits="zeta"),
         nonnegative("zeta_torsion", None, "", "damping ratio of the torsional supports", inherits="zeta"),
@@ -233,8 +231,8 @@ def _planetary_table() -> ParameterTable:
     for kind in ("sun", "ring"):
         rows += [
             nonnegative(f"w_{kind}_planet", None, "m", f"half backlash of the {kind}-planet meshes", inherits="w"),
-            Parameter(f"kappa_{kind}_planet", None, "", f"stiffness variation of the {kind}-planet meshes",
-                      inherits="kappa", lower=0.0, upper=1.0, upper_open=True),
+            fraction(f"kappa_{kind}_planet", None, f"stiffness variation of the {kind}-planet meshes",
+                     inherits="kappa"),
             Parameter(f"phase_{kind}_planet", 0.0, "rad", f"stiffness phase of the first planet's {kind} mesh"),
             nonnegative(f"zeta_{kind}_planet", None, "", f"damping ratio of the {kind}-planet meshes",
                         inherits="zeta_mesh"),
@@ -255,7 +253,7 @@ CLEARANCE_TABLE = ParameterTable(
         nonnegative("zeta", 0.05, "", "damping ratio"),
         Parameter("Fm", 0.1, "", "mean force"),
         Parameter("Fa", 0.1, "", "alternating force amplitude"),
-        Parameter("kappa", 0.0, "", "stiffness variation coefficient", lower=0.0, upper=1.0, upper_open=True),
+        fraction("kappa", 0.0, "stiffness variation coefficient"),
     ),
     model="clearance-oscillator",
 )

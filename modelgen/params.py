@@ -104,6 +104,11 @@ def nonnegative(name: str, default: float, unit: str, description: str, **kw) ->
     return Parameter(name, default, unit, description, lower=0.0, **kw)
 
 
+def fraction(name: str, default: float | None, description: str, **kw) -> Parameter:
+    """A dimensionless real parameter in [0, 1) (a stiffness variation coefficient)."""
+    return Parameter(name, default, "", description, lower=0.0, upper=1.0, upper_open=True, **kw)
+
+
 @dataclass(frozen=True)
 class ParameterValues:
     """Resolved parameter values of one model instance."""
