@@ -130,6 +130,10 @@ def topology_to_lagrangian(
         definitions.append((symbol, value))
         return symbol
 
+    def viscous(coord: str, ratio: sp.Expr, stiffness: sp.Expr, mass: sp.Expr) -> sp.Symbol:
+        """The damper c = 2 zeta sqrt(k m_eff) beside a spring (the damping convention)."""
+        return named_damping(coord, 2 * ratio * sp.sqrt(stiffness * mass))
+
     harmonics, harmonic_note = mesh_harmonics(top)
     phasing = planet_phase_offsets(top, numeric)
     for mesh in top.meshes:
@@ -143,7 +147,7 @@ def topology_to_lagrangian(
         name = top.coordinate_of(mesh)
         k_t = sp.Function(f"k_{name}")(TIME)
         definitions.append((k_t, mesh_stiffness(mesh, harmonics[mesh.name], phasing[mesh.name])))
-        c = named_damping(name, 2 * mesh.damping_ratio * sp.sqrt(mesh.stiffness * _mesh_mass(ga, gb, kin)))
+        c = viscous(name, mesh.damping_ratio, mesh.stiffness, _mesh_mass(ga, gb, kin))
         potential += k_t * BacklashEnergy(u, mesh.half_backlash)
         contact = Contact(u, mesh.half_backlash) if mesh.damping == "contact" else 1
         dissipation += contact * c * u_dot**2 / 2
@@ -162,7 +166,7 @@ def topology_to_lagrangian(
         ga, gb = top.gear(shaft.gear_a), top.gear(shaft.gear_b)
         u = shaft.radius * (angle.get(ga.name, 0) - angle.get(gb.name, 0))
         m_eff = _twist_mass(ga, gb) / shaft.radius**2
-        c = named_damping(top.coordinate_of(shaft), 2 * shaft.damping_ratio * sp.sqrt(shaft.stiffness * m_eff))
+        c = viscous(top.coordinate_of(shaft), shaft.damping_ratio, shaft.stiffness, m_eff)
         potential += shaft.stiffness * u**2 / 2
         dissipation += c * velocity(u) ** 2 / 2
         s, s_dot = relative_symbols(top.coordinate_of(shaft))
@@ -177,7 +181,7 @@ def topology_to_lagrangian(
         )
     for body in top.axial_bodies:
         z = axial[body.name]
-        c = named_damping(top.coordinate_of(body), 2 * body.damping_ratio * sp.sqrt(body.stiffness * body.mass))
+        c = viscous(top.coordinate_of(body), body.damping_ratio, body.stiffness, body.mass)
         potential += body.stiffness * z**2 / 2
         dissipation += c * axial_rate[body.name] ** 2 / 2
         s, s_dot = relative_symbols(top.coordinate_of(body))
@@ -196,7 +200,7 @@ def topology_to_lagrangian(
         mount = kin.mount(body) if body.is_planet else kin.centre(bearing.to) if bearing.to else ()
         deflection = minus(kin.centre(body.name), mount)
         m_eff = _bearing_mass(top, body, bearing.to)
-        c = named_damping(f"b_{body.name}", 2 * bearing.damping_ratio * sp.sqrt(bearing.stiffness * m_eff))
+        c = viscous(f"b_{body.name}", bearing.damping_ratio, bearing.stiffness, m_eff)
         basis = kin.basis[body.name]
         mounted = f"on '{bearing.to}'" if bearing.to else "to ground"
         for axis, direction in zip(_axes(body), (basis, basis + sp.pi / 2)):
