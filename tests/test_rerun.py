@@ -14,16 +14,7 @@ import pytest
 
 from modelgen.cli import main
 
-SWEEP = ["sweep", "duffing", "--fmin", "0.1", "--fmax", "0.3", "--n", "6", "--settle-periods", "10",
-         "--record-periods", "2", "--steps-per-period", "40"]
-
-
-@pytest.fixture
-def sweep_csv(tmp_path, capsys):
-    path = tmp_path / "sweep.csv"
-    assert main([*SWEEP, "--out", str(path)]) == 0
-    capsys.readouterr()
-    return path
+from test_resume import SWEEP, sweep_file  # noqa: F401 (a fixture)
 
 
 def _rerun(capsys, path) -> tuple[int, list[str]]:
@@ -99,11 +90,11 @@ def test_a_file_without_provenance_is_refused_in_one_line(tmp_path, capsys):
     assert err.startswith("modelgen: error:") and "no provenance" in err and err.count("\n") == 1
 
 
-def test_a_resumed_result_is_rerun_into_the_same_kind_of_file(sweep_csv, capsys):
+def test_a_resumed_result_is_rerun_into_the_same_kind_of_file(sweep_file, capsys):  # noqa: F811
     # the recorded command is '... --resume FILE' (no --out): the rerun must write a CSV too, not compare
     # the full-precision --json output with the CSV's ten digits
-    assert main([*SWEEP, "--resume", str(sweep_csv)]) == 0
+    assert main([*SWEEP, "--resume", str(sweep_file)]) == 0
     capsys.readouterr()
-    code, lines = _rerun(capsys, sweep_csv)
-    assert code == 0 and lines[0].endswith(f"--resume {sweep_csv}")
+    code, lines = _rerun(capsys, sweep_file)
+    assert code == 0 and lines[0].endswith(f"--resume {sweep_file}")
     assert "largest relative difference 0" in lines[-1], lines
