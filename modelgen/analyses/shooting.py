@@ -179,19 +179,17 @@ def _switch(model, shooting: Shooting, problem: ShootingProblem, point, settings
     # The period-2 branch ends where it meets a period-1 branch again (a branch point of the doubled problem).
     # A small first step: a full step along the unit Floquet vector can overshoot a small-amplitude orbit and
     # converge far along the new branch, leaving its start near the bifurcation untraced.
+    # The PD is a pitchfork of the doubled problem whose tip turns in lam: that turn is the bifurcation, not a
+    # fold, and the sign flips of the tiny lam component there are not folds until the branch leaves a window.
     child_settings = replace(settings, ds=max(settings.ds / 20, settings.ds_min), stop_at=("branch-point",),
-                             stop_at_lam=other_doublings)
+                             stop_at_lam=other_doublings, fold_window=1e-3 * (1 + abs(point.lam)))
     trace = trace or _Tracer()
     raw = trace(doubled.nu, child_problem, lambda: x0, point.lam, child_settings, 1, child_problem.multipliers,
                 progress, tangent)
     branch = raw
     if len(branch.points) < 3 and branch.status != "interrupted":
         return None
-    # The start is the period-1 orbit itself; drop it so the branch holds period-2 points only. The PD is a
-    # pitchfork of the doubled problem whose tip turns in lam: that turn is the bifurcation, not a fold, and the
-    # sign flips of the tiny lam component there are dropped until the branch leaves a small window around it.
-    window = 1e-3 * (1 + abs(point.lam))
-    leaves = next((i for i, pt in enumerate(branch.points) if abs(pt.lam - point.lam) > window), len(branch.points))
-    events = tuple(e for e in branch.events if e.after_index > 0 and not (e.kind == "fold" and e.after_index < leaves))
+    # The start is the period-1 orbit itself; drop it so the branch holds period-2 points only.
+    events = tuple(e for e in branch.events if e.after_index > 0)
     branch = Branch(branch.points[1:], events, branch.status, branch.message)
     return doubled, child_problem, branch, raw

@@ -67,6 +67,10 @@ class Settings:
     # doubled problem has a pitchfork whose vertical tangent shows as a turn in lam)
     stop_at_lam: tuple[float, ...] = ()
     close_loops: bool = True  # stop when the branch returns to its first point (an isola)
+    # folds are not sought until the branch has been further than this in lam from its first point: a
+    # period-doubled branch starts at the tip of a pitchfork, where the tiny lam component of the tangent
+    # flips sign with rounding
+    fold_window: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.lam_min < self.lam_max:
@@ -250,8 +254,8 @@ class _Corrector:
                     B += np.outer((du - BdF) / denominator, du @ B)
             du = -(B @ F)
             step = float(np.max(np.abs(du)))
-            if it > 1 and step > 0.5 * previous:
-                return None  # not contracting: a full Newton step instead
+            if it > 1 and step > 2 * previous:
+                return None  # diverging: Newton instead (Broyden's early steps need not shrink, so no stricter test)
             u = u + du
             if self._converged(u, step):
                 return u, it
@@ -261,6 +265,7 @@ class _Corrector:
     def _newton(self, u_pred, t):
         """Newton on [R(u); t . (u - u_pred)] = 0; returns (u, iterations) or None."""
         u = u_pred.copy()
+        previous = np.inf
         for it in range(1, self.settings.newton_max_iter + 1):
             try:
                 R, A = self.augmented(u)
@@ -273,9 +278,13 @@ class _Corrector:
                 du = np.linalg.solve(np.vstack([A, t]), -F)
             except np.linalg.LinAlgError:
                 return None
+            step = float(np.max(np.abs(du)))
+            if step > previous:
+                return None  # Newton that does not contract here will not: a shorter step instead
             u = u + du
-            if self._converged(u, float(np.max(np.abs(du)))):
+            if self._converged(u, step):
                 return u, it
+            previous = step
         return None
 
 
@@ -325,6 +334,7 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
         points, events, (u, t), ds = [], [], _start(c, x0, lam0, settings, direction, start_tangent), settings.ds
         points.append(_point(c, u, t, 0, monitor))
         curvature = None  # (t - t_previous) / ds_previous: a second-order predictor from the last step
+    left_start = any(abs(pt.lam - points[0].lam) > settings.fold_window for pt in points)
     interrupt.keep()
     status, message = "max-steps", f"stopped after {settings.max_steps} steps"
     for _ in range(len(points) - 1, settings.max_steps):
@@ -354,13 +364,15 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
             message = f"step size fell below {settings.ds_min:g} at lam = {lam_last:.8g} (Newton failed)"
             break
         new_point = _point(c, u_new, t_new, iterations, monitor)
-        new_events = _events(c, points[-1], new_point, u, t, u_new, ds, len(points) - 1, monitor, chord)
+        folds = left_start or settings.fold_window == 0
+        new_events = _events(c, points[-1], new_point, u, t, u_new, ds, len(points) - 1, monitor, chord, folds)
         if start_tangent is not None and len(points) == 1:
             # a switched branch starts on the branch point itself, where the bordered determinant vanishes
             new_events = [e for e in new_events if e.kind != "branch-point"]
         new_events = _unique_kinds([_known_branch_point(e, settings) for e in new_events])
         events += new_events
         points.append(new_point)
+        left_start = left_start or abs(new_point.lam - points[0].lam) > settings.fold_window
         if hasattr(problem, "accept"):  # a problem with its own state along the branch (bordering vectors)
             problem.accept(new_point.x, new_point.lam)
         step_length = float(np.linalg.norm(u_new - u))
@@ -441,10 +453,11 @@ def _test_value(point: Point, kind: str, reference: Point) -> float:
     return float(np.max(np.abs(candidates)) - 1)
 
 
-def _events(c, before: Point, after: Point, u, t, u_new, ds, index, monitor, chord=None) -> list[Event]:
+def _events(c, before: Point, after: Point, u, t, u_new, ds, index, monitor, chord=None,
+            folds: bool = True) -> list[Event]:
     found = []
     kinds = []
-    if np.sign(before.tangent[-1]) != np.sign(after.tangent[-1]):
+    if folds and np.sign(before.tangent[-1]) != np.sign(after.tangent[-1]):
         kinds.append("fold")
     if before.bordered[0] != after.bordered[0] and before.bordered[0] != 0 and after.bordered[0] != 0:
         kinds.append("branch-point")
@@ -461,25 +474,33 @@ def _events(c, before: Point, after: Point, u, t, u_new, ds, index, monitor, cho
 def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor, chord=None) -> tuple[Point, bool]:
     """Illinois iteration on the arclength s in (0, ds) for the event's test function.
 
-    Returns the located point and whether the location succeeded (False: the corrector failed inside the
-    bracket, and the point is the last one reached).
+    It ends when the bracket or the trial's move is below ``locate_tol`` ds. Returns the located point (with
+    its multipliers) and whether the location succeeded (False: the corrector failed inside the bracket, and
+    the point is the last one reached).
     """
     f_a, f_b = _test_value(before, kind, before), _test_value(after, kind, before)
     a, b = 0.0, ds
-    best = after
-    side = 0
+    best, u_best = after, None
+    side, s_previous = 0, None
+    tol = c.settings.locate_tol * max(ds, 1e-12)
     for _ in range(60):
         s = secant(a, f_a, b, f_b)
         result = c.correct(u + s * t, t, chord)
         if result is None:
-            return best, False
+            return _with_multipliers(c, best, u_best, monitor, kind), False
         u_s, iterations = result
-        point = _point(c, u_s, c.tangent(u_s, t), iterations, monitor if kind != "fold" else None)
-        if kind == "fold" and monitor is not None:
-            point = replace(point, multipliers=monitor(*c.split(u_s)))
-        f_s = _test_value(point, kind, before)
-        best = point
-        if abs(b - a) < c.settings.locate_tol * max(ds, 1e-12) or f_s == 0:
+        # a fold's test function is the tangent: the multipliers are needed at the located point only
+        best = _point(c, u_s, c.tangent(u_s, t), iterations, monitor if kind != "fold" else None)
+        u_best = u_s
+        f_s = _test_value(best, kind, before)
+        if abs(b - a) < tol or f_s == 0 or (s_previous is not None and abs(s - s_previous) < tol):
             break
         a, f_a, b, f_b, side = illinois_update(a, f_a, b, f_b, s, f_s, side)
-    return best, True
+        s_previous = s
+    return _with_multipliers(c, best, u_best, monitor, kind), True
+
+
+def _with_multipliers(c: _Corrector, point: Point, u, monitor, kind: str) -> Point:
+    if kind != "fold" or monitor is None or u is None:
+        return point
+    return replace(point, multipliers=monitor(*c.split(u)))
