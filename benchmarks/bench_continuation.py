@@ -53,7 +53,18 @@ def events(stdout: str) -> str:
     return ", ".join(f"{'F' if k == 'fold' else 'PD'} {float(f):.3f}" for k, f in found[:6])
 
 
+def compile_bytecode() -> None:
+    """Byte-compile modelgen as an installation does: with PYTHONDONTWRITEBYTECODE set (as on some CI and
+    sandbox machines) every process would otherwise compile each edited module again (tens of ms)."""
+    import compileall
+
+    import modelgen
+
+    compileall.compile_dir(Path(modelgen.__file__).parent, quiet=1)
+
+
 def whole_processes(repeats: int) -> dict[str, list[float]]:
+    compile_bytecode()
     times: dict[str, list[float]] = {name: [] for name in COMMANDS}
     outputs = {}
     for name, command in COMMANDS.items():

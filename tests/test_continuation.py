@@ -62,6 +62,46 @@ def test_turning_points_are_passed_and_located():
         assert abs(fold.point.x[0]) < 1e-4
 
 
+def test_no_fold_is_sought_within_the_fold_window_of_the_start():
+    """From lam = 0.999 on the circle the turn at lam = 1 lies within a window of 0.01: it is passed, not
+    reported, and the turn at lam = -1 beyond it still is."""
+    start = np.array([-np.sqrt(1 - 0.999**2)])
+    branch = continue_branch(Circle(), start, 0.999, Settings(-2, 2, ds=0.002, ds_max=0.05, max_steps=400,
+                                                              fold_window=0.01))
+    folds = [e.point.lam for e in branch.events if e.kind == "fold"]
+    assert max(pt.x[0] for pt in branch.points) > 0.5  # the branch went round the turn at lam = 1
+    assert folds and folds[0] == pytest.approx(-1.0, abs=1e-9)
+    assert not any(abs(lam - 1) < 1e-3 for lam in folds)
+    plain = continue_branch(Circle(), start, 0.999, Settings(-2, 2, ds=0.002, ds_max=0.05, max_steps=400))
+    assert [e.point.lam for e in plain.events if e.kind == "fold"][0] == pytest.approx(1.0, abs=1e-9)
+
+
+class Arctangent:
+    """arctan(x) = lam/100: Newton on arctan from |x| > 1.39 moves further away with every step."""
+
+    def __init__(self):
+        self.jacobians = 0
+
+    def residual(self, x, lam):
+        return np.array([np.arctan(x[0]) - lam / 100])
+
+    def jacobian(self, x, lam):
+        self.jacobians += 1
+        return self.residual(x, lam), np.array([[1 / (1 + x[0] ** 2)]]), np.array([-0.01])
+
+
+def test_the_corrector_gives_up_on_newton_at_its_first_growing_step():
+    from modelgen.solvers.continuation import _Corrector
+
+    problem = Arctangent()
+    corrector = _Corrector(problem, Settings(-1, 1))
+    tangent = np.array([0.0, 1.0])  # the hyperplane lam = 0 through the predictor: solution x = 0
+    assert corrector.correct(np.array([2.0, 0.0]), tangent) is None
+    assert problem.jacobians == 2  # the step from x = 2 grows: no third iteration
+    u, _ = corrector.correct(np.array([0.5, 0.0]), tangent)
+    assert abs(u[0]) < 1e-12
+
+
 class CubicS:
     """lam = x^3 - 3 x: an S with folds at x = +-1, lam = -+2."""
 

@@ -13,6 +13,7 @@ from modelgen.analyses.hb import frequency_response, harmonic_balance, parameter
 from modelgen.analyses.shooting import shooting_response
 from modelgen.solvers.hb import HBProblem
 from modelgen.solvers.hb import build_harmonic_balance, check_discretisation, fourier_matrices, from_time_series
+from modelgen.solvers.hb import gauss_nodes
 from modelgen.solvers.integrate import advance
 from modelgen.solvers.stability import sort_multipliers
 
@@ -321,3 +322,18 @@ def test_seed_folds_and_period_doublings_agree_with_shooting_over_the_whole_rang
     unstable = [pt.f_hz for pt in hb.points if pt.stable is False and pt.f_hz < 3000]
     folds = sorted(e.f_hz for e in hb.folds)
     assert unstable and all(folds[0] - 1e-6 <= f <= folds[1] + 1e-6 for f in unstable)
+
+
+@pytest.mark.parametrize("bandwidth", [5, 21, 41, 81])
+def test_gauss_rule_of_a_piece_integrates_its_highest_harmonic_exactly(bandwidth):
+    """The node count of a piece between contact changes against the closed-form integral of cos(K theta + phi)
+    over pieces of every length up to a whole period."""
+    for length in np.linspace(0.01, 2 * np.pi, 37):
+        q = gauss_nodes(bandwidth, length)
+        assert q % 8 == 0 and q >= 12
+        xi, wi = np.polynomial.legendre.leggauss(q)
+        a, phi = 0.3, 0.7
+        theta = a + 0.5 * length * (xi + 1)
+        numeric = 0.5 * length * wi @ np.cos(bandwidth * theta + phi)
+        exact = (np.sin(bandwidth * (a + length) + phi) - np.sin(bandwidth * a + phi)) / bandwidth
+        assert abs(numeric - exact) < 1e-13 * max(1.0, length)

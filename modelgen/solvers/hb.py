@@ -164,8 +164,11 @@ def default_samples(harmonics: int) -> int:
 
 
 def gauss_nodes(bandwidth: int, length: float) -> int:
-    """Gauss-Legendre nodes that integrate cos(K theta) over a piece of this length to about 1e-14."""
-    return int(np.ceil(0.35 * bandwidth * length)) + 12
+    """Gauss-Legendre nodes that integrate cos(K theta) over a piece of this length to about 1e-14.
+
+    Rounded up to a multiple of 8, so that a branch needs a few rules rather than one per piece length.
+    """
+    return 8 * int(np.ceil((0.35 * bandwidth * length + 12) / 8))
 
 
 @dataclass(frozen=True)
@@ -405,7 +408,8 @@ class HarmonicBalance(OnKernel):
         G0 = G[0]
         varying = np.any(np.abs(G - G0) > 1e-13 * (1 + np.abs(G0)), axis=0)   # (n, 2n)
         PE, PED = P @ E, w * (P @ ED)
-        out = np.kron(G0[:, :n], PE) + np.kron(G0[:, n:], PED)   # rows (i, k), columns (q, l)
+        out = (G0[:, None, :n, None] * PE[None, :, None, :]      # rows (i, k), columns (q, l)
+               + G0[:, None, n:, None] * PED[None, :, None, :]).reshape(n * m, n * m)
         rows, cols = np.nonzero(varying)
         if len(rows):
             B = np.where((cols < n)[None, :, None], E[:, None, :], w * ED[:, None, :])   # (M, V, m)
@@ -488,7 +492,10 @@ def _brackets(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Grid intervals (index of the left end, cyclic) over which each column of S changes sign (zero counts as
     positive, consistently with the refinement)."""
     positive = S >= 0
-    return np.nonzero(positive != np.roll(positive, -1, axis=0))
+    changes = np.empty(positive.shape, dtype=bool)
+    np.not_equal(positive[:-1], positive[1:], out=changes[:-1])
+    np.not_equal(positive[-1], positive[0], out=changes[-1])
+    return np.nonzero(changes)
 
 
 def _sorted_roots(theta: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
