@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -230,6 +229,8 @@ def load_parameter_file(path: str | Path) -> dict[str, Value]:
 
 def read_toml(path: str | Path) -> dict:
     """Read a TOML file, turning every failure into a one-line error."""
+    import tomllib  # only parameter and topology files need it, not a warm start on a built-in model
+
     path = Path(path)
     try:
         with path.open("rb") as handle:

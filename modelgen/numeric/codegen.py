@@ -18,7 +18,6 @@ warning.
 from __future__ import annotations
 
 import atexit
-import concurrent.futures
 import contextlib
 import functools
 import hashlib
@@ -347,6 +346,8 @@ def _compile(c_name: str, source: "bytes | Sequence[bytes]", compiler: str, flag
         else:
             objects = [name[:-2] + ".o" for name in names]
             compile_flags = tuple(f for f in flags if f != "-shared")
+            import concurrent.futures  # here: its import (threading, logging) costs every warm start 10 ms
+
             with concurrent.futures.ThreadPoolExecutor(min(len(units), os.cpu_count() or 1)) as pool:
                 jobs = [pool.submit(_run_compiler, name[:-2], compiler,
                                     [*unit_flags(compile_flags, len(unit)), "-c", name, "-o", obj], tmp,
