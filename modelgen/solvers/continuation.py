@@ -67,7 +67,7 @@ class Settings:
     # doubled problem has a pitchfork whose vertical tangent shows as a turn in lam)
     stop_at_lam: tuple[float, ...] = ()
     close_loops: bool = True  # stop when the branch returns to its first point (an isola)
-    # folds are not sought until the branch has been further than this in lam from its first point: a
+    # folds are not sought until the branch has been this far in lam from its first point: a
     # period-doubled branch starts at the tip of a pitchfork, where the tiny lam component of the tangent
     # flips sign with rounding
     fold_window: float = 0.0
@@ -334,7 +334,7 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
         points, events, (u, t), ds = [], [], _start(c, x0, lam0, settings, direction, start_tangent), settings.ds
         points.append(_point(c, u, t, 0, monitor))
         curvature = None  # (t - t_previous) / ds_previous: a second-order predictor from the last step
-    left_start = any(abs(pt.lam - points[0].lam) > settings.fold_window for pt in points)
+    left_start = any(abs(pt.lam - points[0].lam) >= settings.fold_window for pt in points)
     interrupt.keep()
     status, message = "max-steps", f"stopped after {settings.max_steps} steps"
     for _ in range(len(points) - 1, settings.max_steps):
@@ -364,15 +364,14 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
             message = f"step size fell below {settings.ds_min:g} at lam = {lam_last:.8g} (Newton failed)"
             break
         new_point = _point(c, u_new, t_new, iterations, monitor)
-        folds = left_start or settings.fold_window == 0
-        new_events = _events(c, points[-1], new_point, u, t, u_new, ds, len(points) - 1, monitor, chord, folds)
+        new_events = _events(c, points[-1], new_point, u, t, u_new, ds, len(points) - 1, monitor, chord, left_start)
         if start_tangent is not None and len(points) == 1:
             # a switched branch starts on the branch point itself, where the bordered determinant vanishes
             new_events = [e for e in new_events if e.kind != "branch-point"]
         new_events = _unique_kinds([_known_branch_point(e, settings) for e in new_events])
         events += new_events
         points.append(new_point)
-        left_start = left_start or abs(new_point.lam - points[0].lam) > settings.fold_window
+        left_start = left_start or abs(new_point.lam - points[0].lam) >= settings.fold_window
         if hasattr(problem, "accept"):  # a problem with its own state along the branch (bordering vectors)
             problem.accept(new_point.x, new_point.lam)
         step_length = float(np.linalg.norm(u_new - u))
@@ -480,27 +479,26 @@ def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor,
     """
     f_a, f_b = _test_value(before, kind, before), _test_value(after, kind, before)
     a, b = 0.0, ds
-    best, u_best = after, None
+    best = after
     side, s_previous = 0, None
     tol = c.settings.locate_tol * max(ds, 1e-12)
     for _ in range(60):
         s = secant(a, f_a, b, f_b)
         result = c.correct(u + s * t, t, chord)
         if result is None:
-            return _with_multipliers(c, best, u_best, monitor, kind), False
+            return _with_multipliers(best, monitor), False
         u_s, iterations = result
         # a fold's test function is the tangent: the multipliers are needed at the located point only
         best = _point(c, u_s, c.tangent(u_s, t), iterations, monitor if kind != "fold" else None)
-        u_best = u_s
         f_s = _test_value(best, kind, before)
         if abs(b - a) < tol or f_s == 0 or (s_previous is not None and abs(s - s_previous) < tol):
             break
         a, f_a, b, f_b, side = illinois_update(a, f_a, b, f_b, s, f_s, side)
         s_previous = s
-    return _with_multipliers(c, best, u_best, monitor, kind), True
+    return _with_multipliers(best, monitor), True
 
 
-def _with_multipliers(c: _Corrector, point: Point, u, monitor, kind: str) -> Point:
-    if kind != "fold" or monitor is None or u is None:
+def _with_multipliers(point: Point, monitor) -> Point:
+    if monitor is None or point.multipliers is not None:
         return point
-    return replace(point, multipliers=monitor(*c.split(u)))
+    return replace(point, multipliers=monitor(point.x, point.lam))
