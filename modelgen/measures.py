@@ -208,7 +208,7 @@ def multivalued_bands(f_along_branch: np.ndarray, fold_f: np.ndarray) -> tuple[B
     count of crossings can change; adjacent multi-valued intervals are merged.
     """
     f = np.asarray(f_along_branch, dtype=float)
-    edges = np.unique(np.asarray(fold_f, dtype=float))
+    edges = sorted({float(v) for v in np.asarray(fold_f, dtype=float).ravel()})  # not np.unique: it imports numpy.ma
     bands: list[list[float]] = []
     for lo, hi in zip(edges[:-1], edges[1:]):
         middle = 0.5 * (lo + hi)

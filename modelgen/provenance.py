@@ -16,8 +16,9 @@ import hashlib
 import os
 import platform
 import sys
-from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING, Any, Sequence
+
+from .versions import installed_version
 
 if TYPE_CHECKING:
     from .pipeline import Model
@@ -56,13 +57,6 @@ def backend_record(kernel=None) -> dict[str, Any]:
             "flags": list(COMPILE_FLAGS), "library": str(kernel.library)}
 
 
-def _version(package: str) -> str | None:
-    try:
-        return version(package)
-    except PackageNotFoundError:
-        return None
-
-
 def provenance(models: Sequence[tuple["Model", str | None]], settings: dict[str, Any], kernel=None,
                command: Sequence[str] | None = None) -> dict[str, Any]:
     """The provenance record of one result: ``models`` as (model, reference as given) pairs."""
@@ -73,7 +67,7 @@ def provenance(models: Sequence[tuple["Model", str | None]], settings: dict[str,
         "models": [model_record(model, reference) for model, reference in models],
         "settings": settings,
         "numerics": backend_record(kernel),
-        "versions": {"python": platform.python_version(), **{p: _version(p) for p in ("casadi", "numpy", "sympy")}},
+        "versions": {"python": platform.python_version(), **{p: installed_version(p) for p in ("casadi", "numpy", "sympy")}},
         "platform": f"{platform.system()} {platform.machine()}",
         "command": ["modelgen", *command] if command is not None else list(sys.argv),
         "cwd": os.getcwd(),

@@ -337,3 +337,24 @@ def test_gauss_rule_of_a_piece_integrates_its_highest_harmonic_exactly(bandwidth
         numeric = 0.5 * length * wi @ np.cos(bandwidth * theta + phi)
         exact = (np.sin(bandwidth * (a + length) + phi) - np.sin(bandwidth * a + phi)) / bandwidth
         assert abs(numeric - exact) < 1e-13 * max(1.0, length)
+
+
+def test_no_root_bound_never_excludes_a_polynomial_that_crosses_zero():
+    """The test that skips the crossing search (|a_0| above the summed amplitudes) against a dense sampling:
+    every polynomial whose samples change sign is kept, and the bound is the sum, not the largest amplitude
+    (1.5 + cos theta + sin 2 theta crosses zero although each amplitude is below 1.5)."""
+    from modelgen.solvers.hb import _may_vanish, basis
+
+    H = 6
+    rng = np.random.default_rng(5)
+    coeff = rng.normal(size=(2 * H + 1, 400)) * np.r_[1.0, np.repeat(1.0 / np.arange(1, H + 1), 2)][:, None]
+    coeff[0] *= 4  # about half of them stay off zero
+    crafted = np.zeros(2 * H + 1)
+    crafted[0], crafted[1], crafted[4] = 1.5, 1.0, 1.0
+    coeff = np.column_stack([coeff, crafted])
+    values = basis(H, np.linspace(0, 2 * np.pi, 20001)) @ coeff
+    crosses = (values.min(axis=0) < 0) & (values.max(axis=0) > 0)
+    kept = _may_vanish(coeff)
+    assert crosses[-1] and kept[-1]
+    assert np.all(kept[crosses])
+    assert 50 < np.count_nonzero(~kept) < 350   # the bound does skip most of the polynomials that stay off zero

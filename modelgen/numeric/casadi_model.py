@@ -15,10 +15,10 @@ from typing import Mapping
 
 from typing import TYPE_CHECKING
 
-import casadi as ca
 import numpy as np
 
-if TYPE_CHECKING:  # SymPy is needed to build a model, not to use one
+if TYPE_CHECKING:  # SymPy is needed to build a model, not to use one (and CasADi not for a compiled one)
+    import casadi as ca
     import sympy as sp
 
     from ..symbolic.reduce import ReducedModel
@@ -90,6 +90,8 @@ def c_identifier(name: str) -> str:
 
 def build_casadi_model(reduced: "ReducedModel", instance_name: str | None = None) -> CasadiModel:
     """Convert a reduced model into SX functions in both forms."""
+    import casadi as ca
+
     from .to_casadi import SympyToCasadi
 
     spec = reduced.spec

@@ -29,14 +29,17 @@ import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterator, Mapping, Sequence, TypeVar
+from typing import TYPE_CHECKING, Callable, Iterator, Mapping, Sequence, TypeVar
 
-import casadi as ca
 import numpy as np
 
 from ..atomic import atomic_write
 from ..errors import BuildError
+from ..versions import installed_version
 from .casadi_model import CasadiModel, all_function_names
+
+if TYPE_CHECKING:  # CasADi generates and loads code; finding a library compiled before needs none of it
+    import casadi as ca
 
 COMPILE_FLAGS = ("-O3", "-march=native", "-fPIC", "-shared")
 TEMPLATE_DIR = Path(__file__).with_name("templates")
@@ -85,6 +88,8 @@ def generate_source(model: CasadiModel) -> GeneratedSource:
 
 def generate_c(c_name: str, functions: list[ca.Function]) -> dict[str, bytes]:
     """One C translation unit (``<c_name>.c`` and its header) holding ``functions``."""
+    import casadi as ca
+
     with tempfile.TemporaryDirectory() as tmp:
         generator = ca.CodeGenerator(f"{c_name}.c", {"with_header": True})
         for function in functions:
@@ -217,7 +222,7 @@ def _cpu_identity() -> str:
 def build_key(source: "bytes | Sequence[bytes]", compiler: str, flags: tuple[str, ...]) -> str:
     digest = hashlib.sha256()
     units = (source,) if isinstance(source, bytes) else tuple(source)
-    for part in (*units, ca.__version__.encode(), _compiler_identity(compiler).encode(),
+    for part in (*units, installed_version("casadi").encode(), _compiler_identity(compiler).encode(),
                  " ".join(flags).encode(), platform.machine().encode(), _cpu_identity().encode()):
         digest.update(part)
         digest.update(b"\0")
@@ -442,6 +447,8 @@ def load_compiled(model: CasadiModel, flags: tuple[str, ...] = COMPILE_FLAGS, wa
 
 def load_functions(names, library: Path) -> dict[str, ca.Function]:
     """Functions of a compiled library, by name."""
+    import casadi as ca
+
     try:
         return {name: ca.external(name, str(library)) for name in names}
     except RuntimeError as exc:

@@ -37,13 +37,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
 
-import casadi as ca
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..errors import BuildError, SolveError
 from .casadi_model import CasadiModel
 from .codegen import TEMPLATE_DIR, cached_library, compile_source, compiler_or_warn, generate_c, load_or_rebuild
 from .roots import illinois_update, secant
+
+if TYPE_CHECKING:  # CasADi builds a kernel and runs the Python one; a compiled kernel runs without it
+    import casadi as ca
 
 BATCH_RHS, BATCH_JAC, BATCH_FWD, BATCH_OUTPUTS, BATCH_SWITCH, BATCH_SWITCH_JAC, BATCH_JAC_MODE, BATCH_RHS_MODE = range(8)
 ROLES = ("coef", "coef_dir", "step", "step_var", "step_mode", "step_mode_var", "switch", "switch_jac", "switch_dir",
@@ -85,6 +89,8 @@ def _rk4(g, s, x, ds):
 
 def _hoisted(expr, p):
     """Split an expression into a core on coefficient symbols c and the coefficients c(p)."""
+    import casadi as ca
+
     core, symbols, parametric = ca.extract_parametric(expr, p, {"extract_trivial": False})
     c = ca.vertcat(*symbols) if symbols else ca.SX.sym("c", 0)
     return core, c, (ca.vertcat(*parametric) if parametric else ca.SX(0, 1))
@@ -96,6 +102,8 @@ def kernel_prefix(model: CasadiModel) -> str:
 
 def build_kernel_functions(model: CasadiModel) -> KernelFunctions:
     """SX functions of the kernel for one model (scaled form, phase variable)."""
+    import casadi as ca
+
     n, n_p, n_sw = model.n_states, len(model.parameter_names), model.n_switches
     prefix = kernel_prefix(model)
     rhs, outputs = model.function("rhs"), model.function("outputs")
@@ -470,6 +478,8 @@ class PythonKernel(Kernel):
 
     def _fixed_steps(self, n_steps: int) -> ca.Function:
         """n_steps fixed RK4 steps as one virtual-machine call: z = [s; x] accumulated."""
+        import casadi as ca
+
         if n_steps not in self._steps_cache:
             z, ds = ca.MX.sym("z", self.n + 1), ca.MX.sym("ds")
             c, p = ca.MX.sym("c", self.functions.n_coefficients), ca.MX.sym("p", len(self.model.parameter_names))

@@ -20,13 +20,11 @@ import hashlib
 import json
 import sys
 from pathlib import Path
-from types import MappingProxyType
-from typing import TYPE_CHECKING
-
-import casadi as ca
+from typing import TYPE_CHECKING, Iterator, Mapping
 
 from .casadi_model import CasadiModel, OutputInfo
 from ..atomic import atomic_write
+from ..versions import installed_version
 from .codegen import cache_dir
 
 if TYPE_CHECKING:
@@ -64,7 +62,8 @@ def derivation_key(definition: "ModelDefinition", values: "ParameterValues") -> 
             name = values.symbol_name(p.name)
             if name not in symbols:
                 symbols.append(name)
-    payload = json.dumps([FORMAT, code_fingerprint(), ca.__version__, _sympy_version(), identity, structural,
+    payload = json.dumps([FORMAT, code_fingerprint(), installed_version("casadi"), installed_version("sympy"),
+                          identity, structural,
                           symbols, value_pattern(values, symbols)], sort_keys=True, default=str)
     return hashlib.sha256(payload.encode()).hexdigest()[:24]
 
@@ -83,13 +82,6 @@ def value_pattern(values: "ParameterValues", symbols: list[str]) -> tuple[list[s
     zeros = sorted(groups.get(0.0, []))
     equal = sorted(sorted(names) for value, names in groups.items() if len(names) > 1 and value != 0.0)
     return zeros, equal
-
-
-@functools.lru_cache(maxsize=1)
-def _sympy_version() -> str:
-    from importlib.metadata import version
-
-    return version("sympy")
 
 
 def _path(key: str, stage: str) -> Path:
@@ -150,15 +142,39 @@ def casadi_to_data(model: CasadiModel) -> dict:
 def casadi_from_data(data: dict, values: "ParameterValues") -> CasadiModel | None:
     """The stored model with the parameter defaults of ``values``; None if the data is unusable."""
     try:
-        functions = {name: ca.Function.deserialize(text) for name, text in data["functions"].items()}
+        functions = _Deserialized(data["functions"])
         names = tuple(data["parameter_names"])
         return CasadiModel(
             name=data["name"], c_name=data["c_name"], state_names=tuple(data["state_names"]),
             state_units=tuple(data["state_units"]), parameter_names=names,
             parameter_defaults=(1.0,) + tuple(float(values[n]) for n in names[1:]),
             outputs=tuple(OutputInfo(*o) for o in data["outputs"]),
-            functions=MappingProxyType(functions), has_scaling=bool(data["has_scaling"]),
+            functions=functions, has_scaling=bool(data["has_scaling"]),
             switch_names=tuple(data["switch_names"]), discontinuous=bool(data["discontinuous"]),
         )
     except (KeyError, TypeError, ValueError, RuntimeError):
         return None
+
+
+class _Deserialized(Mapping):
+    """Serialised CasADi functions, each deserialised when first used: a warm run that only calls the compiled
+    library needs none of them (39 for the seed model, about 20 ms), nor CasADi itself. The file's checksum was
+    verified when it was read, so the texts are the ones that were stored."""
+
+    def __init__(self, texts: dict[str, str]):
+        if not all(isinstance(name, str) and isinstance(text, str) for name, text in texts.items()):
+            raise TypeError("serialised functions must be text")
+        self._texts, self._functions = dict(texts), {}
+
+    def __getitem__(self, name: str):
+        if name not in self._functions:
+            import casadi as ca
+
+            self._functions[name] = ca.Function.deserialize(self._texts[name])
+        return self._functions[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._texts)
+
+    def __len__(self) -> int:
+        return len(self._texts)

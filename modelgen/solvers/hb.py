@@ -198,8 +198,11 @@ class HarmonicBalance(OnKernel):
         check_discretisation(self.harmonics, self.samples, self.nu)
         if self.stability not in STABILITY_METHODS:
             raise SolveError(f"stability must be one of {', '.join(STABILITY_METHODS)}, got '{self.stability}'")
-        check_memory(self.n_dof, self.harmonics, self.samples, self.model.n_switches, self.stability,
-                     varying_entries(self.model))
+        try:  # the upper estimate first: the exact count of varying entries needs CasADi's symbolic Jacobian
+            check_memory(self.n_dof, self.harmonics, self.samples, self.model.n_switches, self.stability)
+        except SolveError:
+            check_memory(self.n_dof, self.harmonics, self.samples, self.model.n_switches, self.stability,
+                         varying_entries(self.model))
         H, N = self.harmonics, self.samples
         uniform = 2 * np.pi * np.arange(N) / N
         grid = 2 * np.pi * np.arange(self.root_grid) / self.root_grid
@@ -293,6 +296,10 @@ class HarmonicBalance(OnKernel):
         n, D, H = self.n_dof, self._cache["D"], self.harmonics
         coeff = C @ G[:, :n].T + w * (D @ C) @ G[:, n:].T      # (2H+1, n_sw)
         coeff[0] += s0
+        candidates = np.nonzero(_may_vanish(coeff))[0]
+        if len(candidates) == 0:
+            return np.zeros(0), np.zeros(0, dtype=int)
+        coeff = coeff[:, candidates]
         grid = self._cache["grid"]
         S = self._cache["grid_basis"] @ coeff
         a_idx, which = _brackets(S)
@@ -317,7 +324,7 @@ class HarmonicBalance(OnKernel):
             converged = np.max(np.abs(new - th)) < 1e-7
             th = new
             if converged:  # quadratic convergence: after a correction below 1e-7 the root is good to ~1e-13
-                return _sorted_roots(th, which)
+                return _sorted_roots(th, candidates[which])
         raise SolveError("harmonic balance: the contact changes of the orbit could not be located")
 
     def quadrature(self, X, omega: float, p) -> Quadrature:
@@ -486,6 +493,14 @@ class HarmonicBalance(OnKernel):
         gv = self.kernel.batch(BATCH_JAC, tau, states, self._p(omega, p))[:, n:, n:]
         delta = -self._projected(gv, np.zeros_like(gv), P, E, E @ self._cache["D"], w)
         return delta + np.kron(np.eye(n), 2 * w * self._cache["D"])
+
+
+def _may_vanish(coeff: np.ndarray) -> np.ndarray:
+    """Which columns of trigonometric-polynomial coefficients [a_0, a_1, b_1, ...] can have a root: none where
+    |a_0| exceeds the sum of the harmonics' amplitudes sqrt(a_k^2 + b_k^2), a bound on |s - a_0| at every phase
+    (an orbit that keeps its teeth in contact needs no search)."""
+    amplitudes = np.sqrt(coeff[1::2] ** 2 + coeff[2::2] ** 2).sum(axis=0)
+    return np.abs(coeff[0]) <= amplitudes
 
 
 def _brackets(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

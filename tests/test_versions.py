@@ -1,0 +1,26 @@
+"""Installed versions found without importlib.metadata, against importlib.metadata itself."""
+
+from __future__ import annotations
+
+import sys
+from importlib.metadata import version
+
+import pytest
+
+from modelgen.versions import installed_version
+
+
+@pytest.mark.parametrize("package", ["casadi", "numpy", "sympy", "threadpoolctl"])
+def test_version_from_the_dist_info_directory_is_the_metadata_version(package, monkeypatch):
+    monkeypatch.delitem(sys.modules, package, raising=False)  # not the module's __version__: the directory
+    assert installed_version.__wrapped__(package) == version(package)
+
+
+def test_an_imported_module_gives_its_own_version():
+    import numpy
+
+    assert installed_version.__wrapped__("numpy") == numpy.__version__ == version("numpy")
+
+
+def test_a_package_that_is_not_installed_has_no_version():
+    assert installed_version.__wrapped__("no-such-package-here") is None
