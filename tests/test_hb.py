@@ -14,6 +14,7 @@ from modelgen.analyses.shooting import shooting_response
 from modelgen.solvers.hb import HBProblem
 from modelgen.solvers.hb import build_harmonic_balance, check_discretisation, fourier_matrices, from_time_series
 from modelgen.solvers.hb import gauss_nodes
+from modelgen.numeric.codegen import find_compiler
 from modelgen.solvers.integrate import advance
 from modelgen.solvers.stability import sort_multipliers
 
@@ -358,3 +359,33 @@ def test_no_root_bound_never_excludes_a_polynomial_that_crosses_zero():
     assert crosses[-1] and kept[-1]
     assert np.all(kept[crosses])
     assert 50 < np.count_nonzero(~kept) < 350   # the bound does skip most of the polynomials that stay off zero
+
+
+@pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
+@pytest.mark.parametrize("harmonics", [3, 10, 20])
+def test_compiled_residual_is_the_numpy_reference(seed_case_1, duffing_model, harmonics):
+    """The kernel's one-call residual (crossings, Gauss pieces, right-hand side, projection in C) against the
+    NumPy algorithm on the CasADi virtual machine: the same crossings and nodes and the same residual to
+    rounding, at unknowns whose deflections cross the backlash four times a period, at unknowns that stay in
+    contact (the uniform rule) and on a model without clearances."""
+    m = 2 * harmonics + 1
+    crossing = np.random.default_rng(2).normal(size=5 * m) * 0.01
+    crossing[0], crossing[1], crossing[m], crossing[m + 2] = 1.05, 0.3, 1.05, -0.25
+    in_contact = np.zeros(5 * m)
+    in_contact[0], in_contact[m], in_contact[1] = 1.05, 1.05, 0.01
+    cases = [(seed_case_1, crossing, 4), (seed_case_1, in_contact, 0),
+             (duffing_model, np.random.default_rng(3).normal(size=m), 0)]
+    for model, X, expected_crossings in cases:
+        compiled = build_harmonic_balance(model.kernel(), harmonics)
+        reference = build_harmonic_balance(model.kernel(compiled=False), harmonics)
+        assert compiled.in_c and not reference.in_c
+        p = model.casadi.parameter_vector(1.3)
+        fast, slow = compiled.quadrature(X, 1.3, p), reference.quadrature(X, 1.3, p)
+        assert len(fast.crossings) == len(slow.crossings) == expected_crossings
+        assert np.array_equal(fast.switches, slow.switches)
+        assert np.allclose(fast.crossings, slow.crossings, rtol=0, atol=1e-13)
+        assert len(fast.theta) == len(slow.theta)
+        assert np.allclose(fast.theta, slow.theta, rtol=0, atol=1e-13)
+        assert np.allclose(fast.weights, slow.weights, rtol=0, atol=1e-15)
+        R_fast, R_slow = compiled.residual(X, 1.3, p), reference.residual(X, 1.3, p)
+        assert np.max(np.abs(R_fast - R_slow)) < 1e-13 * np.max(np.abs(R_slow))

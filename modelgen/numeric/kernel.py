@@ -26,6 +26,9 @@ Functions generated (prefix ``<c_name>_k``):
     the scaled right-hand side, its dense Jacobian, a directional derivative and
     the outputs, in model time (harmonic balance, saltation, outputs).
 
+The loops of ``templates/kernel.c`` also hold the harmonic-balance residual (crossings, Gauss pieces,
+right-hand side at the nodes and projection in one call).
+
 Without a C compiler, :class:`PythonKernel` runs the same algorithms on the
 CasADi virtual machine (much slower).
 """
@@ -197,6 +200,8 @@ class _Library:
         self.stats = self._bind(f"{prefix}_mg_stats", [dp, dp, d, i64, i64, i32, i64, dp, dp, ip])
         self.segment = self._bind(f"{prefix}_mg_segment", [dp, dp, dp, d, d, i64, i32, dp, dp, ip])
         self.batch = self._bind(f"{prefix}_mg_batch", [i32, i64, dp, dp, dp, dp, dp, dp, dp, dp])
+        self.hb_residual = self._bind(f"{prefix}_mg_hb_residual", [i32, d, dp, dp, dp, dp, i32, dp, i32, i32, i32,
+                                                                   dp, dp, i64, i32, dp])
 
     def _bind(self, name: str, argtypes):
         try:
@@ -325,6 +330,37 @@ class Kernel:
                           _ptr(Phi), _ptr(sig), info.ctypes.data)
         self._check(info, p, "integration")
         return x, Phi, sig
+
+    # ------------------------------------------------------------------ harmonic balance
+
+    def hb_residual(self, H: int, w: float, X, p, constants: tuple[int, ...], n_uniform: int, bandwidth: int,
+                    capacity: int, residual: bool = True):
+        """The harmonic-balance residual with the integrals split at the crossings of affine switching
+        functions (the algorithm of :meth:`modelgen.solvers.hb.HarmonicBalance.residual`), in one call.
+
+        ``constants``: addresses of s0 and G of the switching functions, the number of grid points and the
+        address of their basis, the number of Gauss-Legendre rules (8, 16, ... nodes) and the addresses of their
+        nodes and weights (arrays the caller keeps alive). Returns (R or None, nodes, weights, crossings,
+        switching function of each crossing).
+        """
+        m = 2 * H + 1
+        nm = self.n // 2 * m
+        X = _vector(X, nm, "the harmonic-balance unknowns")
+        p = _vector(p, len(self.model.parameter_names), "the parameter vector")
+        out = np.empty(nm + 2 + 4 * capacity + nm + 3 * m)
+        s0, G, n_grid, grid, n_rules, rule_x, rule_w = constants
+        code = self._lib.hb_residual(H, w, X.ctypes.data, p.ctypes.data, s0, G, n_grid, grid, n_uniform, bandwidth,
+                                     n_rules, rule_x, rule_w, capacity, residual, out.ctypes.data)
+        if code:
+            what = {1: "the contact changes of the orbit could not be located",
+                    2: "more contact changes or nodes than the buffers hold",
+                    4: "a piece between contact changes needs a Gauss rule beyond the table"}[code]
+            raise SolveError(f"harmonic balance: {what} at Omega/omega_h = {p[0]:.8g}")
+        n_nodes, n_cross = int(out[nm]), int(out[nm + 1])
+        nodes = out[nm + 2:]
+        crossings = nodes[2 * capacity:]
+        return (out[:nm] if residual else None, nodes[:n_nodes], nodes[capacity:capacity + n_nodes],
+                crossings[:n_cross], crossings[capacity:capacity + n_cross].astype(int))
 
     # ------------------------------------------------------------------ batches
 

@@ -36,6 +36,7 @@ Unknown layout: X = vec(C), coordinate-major.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -327,10 +328,42 @@ class HarmonicBalance(OnKernel):
                 return _sorted_roots(th, candidates[which])
         raise SolveError("harmonic balance: the contact changes of the orbit could not be located")
 
+    @property
+    def in_c(self) -> bool:
+        """Whether the residual and the quadrature run in the compiled kernel (one call each; affine switching
+        functions); otherwise in NumPy, which is also the reference they are tested against."""
+        return self.backend == "c" and (self.model.n_switches == 0 or self._cache["affine"])
+
+    def _in_c(self, X, omega: float, p, residual: bool):
+        """The kernel's harmonic-balance call: (R or None, nodes, weights, crossings, switches)."""
+        cache = self._cache
+        if "rules" not in cache:
+            H, N = self.harmonics, self.samples
+            crossings = self.model.n_switches * 2 * H   # a trigonometric polynomial of degree H has <= 2H roots
+            cache["rules"] = _gauss_table(gauss_nodes(N - 1, 2 * np.pi) // 8)
+            cache["capacity"] = max(N, int(0.35 * (N - 1) * 2 * np.pi) + 20 * crossings + 8)
+        key = np.asarray(p, dtype=float)[1:].tobytes()
+        if cache.get("c_constants", (None,))[0] != key:
+            s0, G = self._affine_switches_at(p) if self.model.n_switches else (np.zeros(1), np.zeros((1, 1)))
+            keep = (np.ascontiguousarray(s0, dtype=float), np.ascontiguousarray(G, dtype=float), cache["grid_basis"],
+                    *cache["rules"][1:])
+            n_rules = cache["rules"][0]
+            addresses = (keep[0].ctypes.data, keep[1].ctypes.data, len(keep[2]), keep[2].ctypes.data, n_rules,
+                         keep[3].ctypes.data, keep[4].ctypes.data)
+            cache["c_constants"] = (key, addresses, keep)
+        return self.kernel.hb_residual(self.harmonics, omega / self.nu, X, self._p(omega, p), cache["c_constants"][1],
+                                       self.samples, self.samples - 1, cache["capacity"], residual)
+
     def quadrature(self, X, omega: float, p) -> Quadrature:
         """The uniform N-point rule on a smooth orbit; Gauss nodes on each piece between crossings otherwise."""
-        crossings, switches = self.crossings(X, omega, p)
         cache = self._cache
+        if self.in_c:
+            _, theta, weights, crossings, switches = self._in_c(X, omega, p, residual=False)
+            if len(crossings) == 0:
+                return Quadrature(cache["uniform"], cache["uniform_weights"], cache["uniform_basis"], crossings,
+                                  switches)
+            return Quadrature(theta, weights, basis(self.harmonics, theta), crossings, switches)
+        crossings, switches = self.crossings(X, omega, p)
         if len(crossings) == 0:
             return Quadrature(cache["uniform"], cache["uniform_weights"], cache["uniform_basis"], crossings, switches)
         a = crossings
@@ -360,6 +393,8 @@ class HarmonicBalance(OnKernel):
         return C, w, q, E, ED, states, tau, P
 
     def residual(self, X, omega: float, p) -> np.ndarray:
+        if self.in_c:
+            return self._in_c(X, omega, p, residual=True)[0]
         C, w, _, _, _, states, tau, P = self._nodes(X, omega, p)
         n = self.n_dof
         g = self.kernel.batch(BATCH_RHS, tau, states, self._p(omega, p))[:, n:]
@@ -493,6 +528,13 @@ class HarmonicBalance(OnKernel):
         gv = self.kernel.batch(BATCH_JAC, tau, states, self._p(omega, p))[:, n:, n:]
         delta = -self._projected(gv, np.zeros_like(gv), P, E, E @ self._cache["D"], w)
         return delta + np.kron(np.eye(n), 2 * w * self._cache["D"])
+
+
+@functools.lru_cache(maxsize=8)
+def _gauss_table(n_rules: int) -> tuple[int, np.ndarray, np.ndarray]:
+    """The Gauss-Legendre rules with 8, 16, ..., 8 n_rules nodes on [-1, 1], nodes and weights concatenated."""
+    rules = [np.polynomial.legendre.leggauss(8 * r) for r in range(1, n_rules + 1)]
+    return n_rules, np.concatenate([x for x, _ in rules]), np.concatenate([w for _, w in rules])
 
 
 def _may_vanish(coeff: np.ndarray) -> np.ndarray:

@@ -416,3 +416,175 @@ CASADI_SYMBOL_EXPORT int @P@_mg_batch(int which, long M, const casadi_real *t, c
     }
     return 0;
 }
+
+/* ------------------------------------------------------------------------------------------------
+ * Harmonic-balance residual with the Fourier integrals split at the contact changes (the algorithm of
+ * modelgen/solvers/hb.py, which is the reference and the fallback; switching functions affine in the
+ * state, s = s0 + G x with G NSW x NX row-major). Unknowns X: per coordinate i the coefficients
+ * [a_0, a_1, b_1, ..., a_H, b_H] of the base frequency w, X[i * m + k], m = 2H + 1.
+ *   R_i = w^2 D^2 C_i - (1/pi) int e(theta) g_i(theta / w, E C, w E D C, p) dtheta
+ * On a piece between crossings a Gauss-Legendre rule of 8 ceil((0.35 K L + 12) / 8) nodes (from the
+ * table rule_x/rule_w of the rules with 8, 16, ..., 8 n_rules nodes, concatenated); without crossings the
+ * uniform rule of n_uniform nodes. grid_basis (n_grid x m) brackets the roots. Writes into out (one buffer,
+ * laid out below) R (if want_residual), the nodes and weights and the sorted crossings with their switching
+ * function (up to capacity each), counts = [nodes, crossings]. Returns 0, 1 a crossing that did not converge,
+ * 2 capacity exceeded, 4 a piece needing a rule beyond the table.
+ * ---------------------------------------------------------------------------------------------- */
+
+static void mg_harmonics(casadi_real theta, int H, casadi_real *E) {
+    casadi_real c1 = cos(theta), s1 = sin(theta), c = 1, s = 0;
+    E[0] = 1;
+    for (int k = 1; k <= H; ++k) {  /* (cos, sin)(k theta) by rotation: error about k ulp */
+        casadi_real ck = c * c1 - s * s1;
+        s = s * c1 + c * s1;
+        c = ck;
+        E[2 * k - 1] = c;
+        E[2 * k] = s;
+    }
+}
+
+CASADI_SYMBOL_EXPORT int @P@_mg_hb_residual(int H, casadi_real w, const casadi_real *X, const casadi_real *p,
+                                            const casadi_real *s0, const casadi_real *G, int n_grid,
+                                            const casadi_real *grid_basis, int n_uniform, int bandwidth,
+                                            int n_rules, const casadi_real *rule_x, const casadi_real *rule_w,
+                                            long capacity, int want_residual, casadi_real *out) {
+    enum { n = NX / 2 };
+    const int m = 2 * H + 1;
+    const casadi_real two_pi = 6.283185307179586, inv_pi = 0.3183098861837907;
+    /* out: R (n m) | counts (2) | nodes, weights, crossings, switches (capacity each) | DC (n m), E, coeff,
+     * dcoeff (m each) */
+    casadi_real *R = want_residual ? out : 0, *counts = out + n * m, *nodes = counts + 2;
+    casadi_real *weights = nodes + capacity, *crossings = weights + capacity, *switches = crossings + capacity;
+    casadi_real *DC = switches + capacity, *E = DC + n * m, *coeff = E + m, *dcoeff = coeff + m;
+    const casadi_real *arg[SZ_ARG];
+    casadi_real *res[SZ_RES];
+    casadi_int iw[SZ_IW];
+    casadi_real wk[SZ_W];
+    casadi_real x[NX], f[NX];
+    long n_cross = 0;
+    for (int i = 0; i < n; ++i) {
+        DC[i * m] = 0;
+        for (int k = 1; k <= H; ++k) {
+            DC[i * m + 2 * k - 1] = k * X[i * m + 2 * k];
+            DC[i * m + 2 * k] = -k * X[i * m + 2 * k - 1];
+        }
+    }
+#if NSW > 0
+    for (int j = 0; j < NSW; ++j) {
+        for (int k = 0; k < m; ++k) {
+            casadi_real v = 0;
+            for (int i = 0; i < n; ++i) v += G[j * NX + i] * X[i * m + k] + w * G[j * NX + n + i] * DC[i * m + k];
+            coeff[k] = v;
+        }
+        coeff[0] += s0[j];
+        casadi_real amplitude = 0;
+        for (int k = 1; k <= H; ++k) amplitude += sqrt(coeff[2 * k - 1] * coeff[2 * k - 1] + coeff[2 * k] * coeff[2 * k]);
+        if (fabs(coeff[0]) > amplitude) continue;  /* |s - a_0| <= amplitude: no root */
+        dcoeff[0] = 0;
+        for (int k = 1; k <= H; ++k) {
+            dcoeff[2 * k - 1] = k * coeff[2 * k];
+            dcoeff[2 * k] = -k * coeff[2 * k - 1];
+        }
+        casadi_real step = two_pi / n_grid, first = 0, previous = 0;
+        for (int g = 0; g <= n_grid; ++g) {
+            casadi_real value = 0;
+            if (g < n_grid) {
+                for (int k = 0; k < m; ++k) value += grid_basis[(long)g * m + k] * coeff[k];
+            } else {
+                value = first;
+            }
+            if (g == 0) { first = previous = value; continue; }
+            if ((previous >= 0) != (value >= 0)) {  /* a root in [a, a + step] (zero counts as positive) */
+                casadi_real a = (g - 1) * step, b = a + step, fa = previous;
+                int positive = fa >= 0, done = 0;
+                casadi_real th = a + step * fa / (fa - value);
+                for (int it = 0; it < 50 && !done; ++it) {
+                    mg_harmonics(th, H, E);
+                    casadi_real fv = 0, df = 0;
+                    for (int k = 0; k < m; ++k) { fv += E[k] * coeff[k]; df += E[k] * dcoeff[k]; }
+                    if ((fv >= 0) == positive) a = th; else b = th;
+                    casadi_real next = df != 0 ? th - fv / df : 0.5 * (a + b);
+                    if (!(next >= a && next <= b)) next = 0.5 * (a + b);  /* Newton left the bracket */
+                    done = fabs(next - th) < 1e-7;  /* quadratic: the next iterate is good to ~1e-13 */
+                    th = next;
+                }
+                if (!done) return 1;
+                if (n_cross >= capacity) return 2;
+                th = fmod(th, two_pi);
+                if (th < 0) th += two_pi;
+                long at = n_cross++;  /* insertion sort by phase */
+                while (at > 0 && crossings[at - 1] > th) {
+                    crossings[at] = crossings[at - 1];
+                    switches[at] = switches[at - 1];
+                    --at;
+                }
+                crossings[at] = th;
+                switches[at] = (casadi_real)j;
+            }
+            previous = value;
+        }
+    }
+#else
+    (void)s0; (void)G; (void)n_grid; (void)grid_basis; (void)bandwidth; (void)n_rules; (void)rule_x; (void)rule_w;
+#endif
+    counts[1] = (casadi_real)n_cross;
+    if (R) {
+        for (int i = 0; i < n; ++i)
+            for (int k = 0; k < m; ++k) {
+                int h = (k + 1) / 2;
+                R[i * m + k] = -w * w * h * h * X[i * m + k];
+            }
+    }
+    long n_nodes = 0;
+    long pieces = n_cross > 0 ? n_cross : 1;
+    for (long piece = 0; piece < pieces; ++piece) {
+        casadi_real mid = 0, half = 0;
+        const casadi_real *xi = 0, *wi = 0;
+        long q;
+        if (n_cross == 0) {
+            q = n_uniform;
+        } else {
+            casadi_real lo = crossings[piece];
+            casadi_real hi = piece + 1 < n_cross ? crossings[piece + 1] : crossings[0] + two_pi;
+            mid = 0.5 * (lo + hi);
+            half = 0.5 * (hi - lo);
+            q = 8 * (long)ceil((0.35 * bandwidth * (hi - lo) + 12) / 8);
+            if (q > 8L * n_rules) return 4;
+            long offset = 8 * (q / 8 - 1) * (q / 8) / 2;  /* rules of 8, 16, ... nodes before this one */
+            xi = rule_x + offset;
+            wi = rule_w + offset;
+        }
+        for (long j = 0; j < q; ++j) {
+            casadi_real theta, weight;
+            if (n_cross == 0) {
+                theta = two_pi * j / n_uniform;
+                weight = two_pi / n_uniform;
+            } else {
+                theta = mid + half * xi[j];
+                weight = half * wi[j];
+            }
+            if (n_nodes >= capacity) return 2;
+            nodes[n_nodes] = theta;
+            weights[n_nodes] = weight;
+            ++n_nodes;
+            if (!R) continue;
+            mg_harmonics(theta, H, E);
+            for (int i = 0; i < n; ++i) {
+                casadi_real y = 0, v = 0;
+                for (int k = 0; k < m; ++k) { y += E[k] * X[i * m + k]; v += E[k] * DC[i * m + k]; }
+                x[i] = y;
+                x[n + i] = w * v;
+            }
+            casadi_real t = theta / w;
+            arg[0] = &t; arg[1] = x; arg[2] = p; res[0] = f;
+            @P@_rhs(arg, res, iw, wk, 0);
+            for (int i = 0; i < n; ++i) {  /* the projection (1/pi) int e g: 1/(2 pi) for the mean */
+                casadi_real g = f[n + i] * weight * inv_pi;
+                R[i * m] -= 0.5 * g;
+                for (int k = 1; k < m; ++k) R[i * m + k] -= g * E[k];
+            }
+        }
+    }
+    counts[0] = (casadi_real)n_nodes;
+    return 0;
+}
