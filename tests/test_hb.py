@@ -389,3 +389,48 @@ def test_compiled_residual_is_the_numpy_reference(seed_case_1, duffing_model, ha
         assert np.allclose(fast.weights, slow.weights, rtol=0, atol=1e-15)
         R_fast, R_slow = compiled.residual(X, 1.3, p), reference.residual(X, 1.3, p)
         assert np.max(np.abs(R_fast - R_slow)) < 1e-13 * np.max(np.abs(R_slow))
+
+
+@pytest.mark.parametrize("harmonics", [1, 4, 12])
+def test_projected_jacobian_is_the_node_sum_of_its_definition(harmonics):
+    """The Jacobian projection (constant entries at once, varying ones through the product-to-sum identities)
+    against sum_j P_kj (gy_j E_jl + w gv_j (E D)_jl) summed node by node, on Gauss pieces between made-up
+    crossings, with sample Jacobians of which some entries vary, some are constant."""
+    from modelgen.solvers.hb import basis, derivative_matrix, projected_jacobian
+
+    n, m = 3, 2 * harmonics + 1
+    rng = np.random.default_rng(7)
+    pieces = np.sort(rng.uniform(0, 2 * np.pi, 3))
+    theta, weights = [], []
+    for lo, hi in zip(pieces, np.append(pieces[1:], pieces[0] + 2 * np.pi)):
+        x, wq = np.polynomial.legendre.leggauss(gauss_nodes(4 * harmonics + 1, hi - lo))
+        theta.append(0.5 * (lo + hi) + 0.5 * (hi - lo) * x)
+        weights.append(0.5 * (hi - lo) * wq)
+    theta, weights = np.concatenate(theta), np.concatenate(weights)
+    E = basis(harmonics, theta)
+    ED, w = E @ derivative_matrix(harmonics), 1.7
+    scale = np.r_[1 / (2 * np.pi), np.full(2 * harmonics, 1 / np.pi)]
+    P = scale[:, None] * (E * weights[:, None]).T
+    G = np.repeat(rng.normal(size=(1, n, 2 * n)), len(theta), axis=0)
+    G[:, 0, 1] += np.cos(3 * theta) * np.exp(np.sin(theta))       # varying entries of both kinds
+    G[:, 2, 0] += np.abs(np.sin(theta))
+    G[:, 1, n + 2] += np.sin(2 * theta + 0.3) ** 2
+    G[:, 0, n + 1] += np.where(np.cos(theta) > 0.2, 1.0, 0.0)
+    expected = np.zeros((n, m, n, m))
+    for j in range(len(theta)):
+        expected += (P[:, j][None, :, None, None] * G[j, :, :n][:, None, :, None] * E[j][None, None, None, :]
+                     + w * P[:, j][None, :, None, None] * G[j, :, n:][:, None, :, None] * ED[j][None, None, None, :])
+    projected = projected_jacobian(G[:, :, :n], G[:, :, n:], P, E, ED, w, theta, weights)
+    assert np.max(np.abs(projected - expected.reshape(n * m, n * m))) < 1e-12 * np.max(np.abs(expected))
+
+
+def test_basis_is_cos_and_sin_of_each_multiple():
+    from modelgen.solvers.hb import basis
+
+    theta = np.random.default_rng(4).uniform(-1, 8, 50)
+    for H in (1, 7, 32, 33, 90):
+        k = np.arange(1, H + 1)
+        E = basis(H, theta)
+        assert E.shape == (50, 2 * H + 1) and np.all(E[:, 0] == 1)
+        assert np.max(np.abs(E[:, 1::2] - np.cos(np.outer(theta, k)))) < 1e-13
+        assert np.max(np.abs(E[:, 2::2] - np.sin(np.outer(theta, k)))) < 1e-13

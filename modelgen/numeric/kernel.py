@@ -53,8 +53,10 @@ if TYPE_CHECKING:  # CasADi builds a kernel and runs the Python one; a compiled 
     import casadi as ca
 
 BATCH_RHS, BATCH_JAC, BATCH_FWD, BATCH_OUTPUTS, BATCH_SWITCH, BATCH_SWITCH_JAC, BATCH_JAC_MODE, BATCH_RHS_MODE = range(8)
+# the functions compiled into the library; "rhs", "jac" and "fwd" (p as an argument) serve the Python kernel, the
+# library evaluates them as cores on coefficients computed once per call ("batch_coef")
 ROLES = ("coef", "coef_dir", "step", "step_var", "step_mode", "step_mode_var", "switch", "switch_jac", "switch_dir",
-         "rhs", "jac", "fwd", "out", "rhs_mode", "jac_mode")
+         "batch_coef", "rhs_core", "jac_core", "fwd_core", "out", "rhs_mode", "jac_mode")
 
 
 class KernelError(SolveError):
@@ -127,6 +129,11 @@ def build_kernel_functions(model: CasadiModel) -> KernelFunctions:
 
     t, dt, dx = ca.SX.sym("t"), ca.SX.sym("dt"), ca.SX.sym("dx", n)
     f, f_m, sw = rhs(t, x, p), rhs_mode(t, x, p, m), switch(x, p)
+    # the batches of harmonic balance: what depends on (p, dp) alone is computed once per call, not per node
+    f_x = ca.densify(ca.jacobian(f, x))
+    f_dir = ca.densify(ca.jtimes(f, ca.vertcat(t, x, p), ca.vertcat(dt, dx, dp)))
+    core_b, cb, coef_b = _hoisted(ca.vertcat(ca.densify(f), ca.vec(f_x), f_dir), ca.vertcat(p, dp))
+    f_core, f_x_core, f_dir_core = ca.vertsplit(core_b, [0, n, n + n * n, 2 * n + n * n])
     fns = {
         "coef": ca.Function(f"{prefix}_coef", [p], [ca.cse(coef), ca.cse(coef_m)]),
         "coef_dir": ca.Function(f"{prefix}_coef_dir", [p, dp],
@@ -140,9 +147,13 @@ def build_kernel_functions(model: CasadiModel) -> KernelFunctions:
         "switch_jac": ca.Function(f"{prefix}_switch_jac", [x, p], [ca.cse(ca.densify(ca.jacobian(sw, x)))]),
         "switch_dir": ca.Function(f"{prefix}_switch_dir", [x, p, dp], [ca.cse(ca.densify(ca.jtimes(sw, p, dp)))]),
         "rhs": ca.Function(f"{prefix}_rhs", [t, x, p], [ca.cse(ca.densify(f))]),
-        "jac": ca.Function(f"{prefix}_jac", [t, x, p], [ca.cse(ca.densify(ca.jacobian(f, x)))]),
-        "fwd": ca.Function(f"{prefix}_fwd", [t, x, p, dt, dx, dp],
-                           [ca.cse(ca.densify(ca.jtimes(f, ca.vertcat(t, x, p), ca.vertcat(dt, dx, dp))))]),
+        "jac": ca.Function(f"{prefix}_jac", [t, x, p], [ca.cse(f_x)]),
+        "fwd": ca.Function(f"{prefix}_fwd", [t, x, p, dt, dx, dp], [ca.cse(f_dir)]),
+        "batch_coef": ca.Function(f"{prefix}_batch_coef", [p, dp], [ca.cse(ca.densify(coef_b))]),
+        "rhs_core": ca.Function(f"{prefix}_rhs_core", [t, x, p, cb], [ca.cse(ca.densify(f_core))]),
+        "jac_core": ca.Function(f"{prefix}_jac_core", [t, x, p, cb],
+                                [ca.cse(ca.densify(ca.reshape(f_x_core, n, n)))]),
+        "fwd_core": ca.Function(f"{prefix}_fwd_core", [t, x, dt, dx, p, dp, cb], [ca.cse(ca.densify(f_dir_core))]),
         "out": ca.Function(f"{prefix}_out", [t, x, p], [ca.cse(ca.densify(outputs(t, x, p)))]),
         "rhs_mode": ca.Function(f"{prefix}_rhs_mode", [t, x, p, m], [ca.cse(ca.densify(f_m))]),
         "jac_mode": ca.Function(f"{prefix}_jac_mode", [t, x, p, m], [ca.cse(ca.densify(ca.jacobian(f_m, x)))]),
@@ -174,7 +185,7 @@ def kernel_source(functions: KernelFunctions) -> tuple[bytes, ...]:
     replacements = {
         "@MODEL@": model.name, "@P@": functions.prefix, "@NX@": str(model.n_states),
         "@NP@": str(len(model.parameter_names)), "@NC@": str(functions.n_coefficients),
-        "@NCM@": str(functions.n_mode_coefficients),
+        "@NCM@": str(functions.n_mode_coefficients), "@NCB@": str(fns["batch_coef"].size1_out(0)),
         "@NSW@": str(model.n_switches), "@NOUT@": str(len(model.outputs)),
         "@DISCONT@": "1" if model.discontinuous else "0",
         **{f"@{key}@": str(value) for key, value in sizes.items()},

@@ -72,11 +72,18 @@ def derivative_matrix(H: int) -> np.ndarray:
 def basis(H: int, theta: np.ndarray) -> np.ndarray:
     """[1, cos theta, sin theta, ..., cos H theta, sin H theta] at each theta, shape (len(theta), 2H+1)."""
     theta = np.asarray(theta, dtype=float)
-    angles = theta[:, None] * np.arange(1, H + 1)
     E = np.empty((len(theta), 2 * H + 1))
     E[:, 0] = 1.0
-    E[:, 1::2] = np.cos(angles)
-    E[:, 2::2] = np.sin(angles)
+    powers = np.empty((len(theta), H), dtype=complex)
+    # exp(i k theta) as running products (a quarter of the cost of cos and sin of every k theta), exact again
+    # every 32 harmonics so that their rounding stays below ~32 ulp
+    for start in range(0, H, 32):
+        width = min(32, H - start)
+        block = np.repeat(np.exp(1j * theta)[:, None], width, axis=1)
+        block[:, 0] = np.exp(1j * (start + 1) * theta)
+        powers[:, start:start + width] = np.cumprod(block, axis=1)
+    E[:, 1::2] = powers.real
+    E[:, 2::2] = powers.imag
     return E
 
 
@@ -418,7 +425,8 @@ class HarmonicBalance(OnKernel):
         g = self.kernel.batch(BATCH_RHS, tau, states, p)[:, n:]
         R = (w**2 * (self._cache["D2"] @ C) - P @ g).T.ravel()
         J = self.kernel.batch(BATCH_JAC, tau, states, p)
-        JX = -self._projected(J[:, n:, :n], J[:, n:, n:], P, E, ED, w) + w**2 * self._cache["KD2"]
+        JX = -projected_jacobian(J[:, n:, :n], J[:, n:, n:], P, E, ED, w, quad.theta, quad.weights) \
+            + w**2 * self._cache["KD2"]
         columns = []
         for parameter in parameters:
             dp = np.zeros(len(p))
@@ -439,28 +447,6 @@ class HarmonicBalance(OnKernel):
             JX = JX_b
         return R, JX, columns
 
-    def _projected(self, gy, gv, P, E, ED, w) -> np.ndarray:
-        """sum_j P_kj (gy_j,iq E_jl + w gv_j,iq (E D)_jl) as the (n m, n m) matrix with rows (i, k), columns (q, l).
-
-        Entries of the sample Jacobians that are the same at every node (the linear part of the model) are
-        projected at once (G kron P E); only the ones that vary along the orbit go through the node sum.
-        """
-        n, m, M = self.n_dof, 2 * self.harmonics + 1, len(E)
-        G = np.concatenate([gy, gv], axis=2)                       # (M, n, 2n)
-        G0 = G[0]
-        varying = np.any(np.abs(G - G0) > 1e-13 * (1 + np.abs(G0)), axis=0)   # (n, 2n)
-        PE, PED = P @ E, w * (P @ ED)
-        out = (G0[:, None, :n, None] * PE[None, :, None, :]      # rows (i, k), columns (q, l)
-               + G0[:, None, n:, None] * PED[None, :, None, :]).reshape(n * m, n * m)
-        rows, cols = np.nonzero(varying)
-        if len(rows):
-            B = np.where((cols < n)[None, :, None], E[:, None, :], w * ED[:, None, :])   # (M, V, m)
-            T = (G[:, rows, cols] - G0[rows, cols])[:, :, None] * B                   # (M, V, m)
-            blocks = (P @ T.reshape(M, -1)).reshape(m, len(rows), m)                   # (k, v, l)
-            out = out.reshape(n, m, n, m)
-            np.add.at(out, (rows, slice(None), cols % n, slice(None)), blocks.transpose(1, 0, 2))
-            out = out.reshape(n * m, n * m)
-        return out
 
     def parameter_jacobian(self, X, omega: float, p, index: int) -> np.ndarray:
         """dR/dp[index]."""
@@ -523,10 +509,10 @@ class HarmonicBalance(OnKernel):
 
     def hill_damping(self, X, omega: float, p) -> np.ndarray:
         """Delta_1 of the Hill problem (J + lambda Delta_1 + lambda^2 I) q = 0."""
-        _, w, _, E, _, states, tau, P = self._nodes(X, omega, p)
+        _, w, q, E, _, states, tau, P = self._nodes(X, omega, p)
         n = self.n_dof
         gv = self.kernel.batch(BATCH_JAC, tau, states, self._p(omega, p))[:, n:, n:]
-        delta = -self._projected(gv, np.zeros_like(gv), P, E, E @ self._cache["D"], w)
+        delta = -projected_jacobian(gv, np.zeros_like(gv), P, E, E @ self._cache["D"], w, q.theta, q.weights)
         return delta + np.kron(np.eye(n), 2 * w * self._cache["D"])
 
 
@@ -535,6 +521,70 @@ def _gauss_table(n_rules: int) -> tuple[int, np.ndarray, np.ndarray]:
     """The Gauss-Legendre rules with 8, 16, ..., 8 n_rules nodes on [-1, 1], nodes and weights concatenated."""
     rules = [np.polynomial.legendre.leggauss(8 * r) for r in range(1, n_rules + 1)]
     return n_rules, np.concatenate([x for x, _ in rules]), np.concatenate([w for _, w in rules])
+
+
+def projected_jacobian(gy, gv, P, E, ED, w: float, theta, weights) -> np.ndarray:
+    """sum_j P_kj (gy_j,iq E_jl + w gv_j,iq (E D)_jl) as the (n m, n m) matrix with rows (i, k), columns (q, l).
+
+    gy, gv: the sample Jacobians (M, n, n) at the quadrature nodes theta (weights), P the projection and E, E D
+    the basis there. Entries that are the same at every node (the linear part of the model) are projected at
+    once (G kron P E). For an entry d(theta) that varies along the orbit, sum_j w_j d_j e_k e_l follows from
+    the harmonics 0..2H of d by the product-to-sum identities (exact at every node), so each block costs the
+    4H + 1 projections of d instead of an m x M x m product.
+    """
+    M, n = gy.shape[:2]
+    m = E.shape[1]
+    H = (m - 1) // 2
+    G = np.concatenate([gy, gv], axis=2)                       # (M, n, 2n)
+    G0 = G[0]
+    varying = np.any(np.abs(G - G0) > 1e-13 * (1 + np.abs(G0)), axis=0)   # (n, 2n)
+    PE, PED = P @ E, w * (P @ ED)
+    out = (G0[:, None, :n, None] * PE[None, :, None, :]      # rows (i, k), columns (q, l)
+           + G0[:, None, n:, None] * PED[None, :, None, :]).reshape(n * m, n * m)
+    rows, cols = np.nonzero(varying)
+    if len(rows):
+        out = out.reshape(n, m, n, m)
+        delta = (G[:, rows, cols] - G0[rows, cols]).T                               # (V, M)
+        harmonics = np.zeros((len(rows), 4 * H + 2))                                # the last one stays 0
+        harmonics[:, :-1] = (delta * weights) @ basis(2 * H, theta)                 # (V, 4H + 1)
+        first, second, sign = _product_to_sum(H)
+        S = 0.5 * (harmonics[:, first] + sign * harmonics[:, second])               # (V, m, m): sum w d e_k e_l
+        S[:, 0] /= 2 * np.pi
+        S[:, 1:] /= np.pi
+        for group, rates in ((cols < n, False), (cols >= n, True)):  # (i, q) pairs unique in each group
+            if np.any(group):
+                blocks = w * (S[group] @ derivative_matrix(H)) if rates else S[group]   # y' = w E D C
+                out[rows[group], :, cols[group] % n, :] += blocks
+        out = out.reshape(n * m, n * m)
+    return out
+
+
+@functools.lru_cache(maxsize=16)
+def _product_to_sum(H: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Index arrays with e_k e_l = (f[first] + sign f[second]) / 2 for the basis e = [1, cos, sin, ..., cos H,
+    sin H] and f = [1, cos, sin, ..., cos 2H, sin 2H, 0] (cos a cos b = (cos(a - b) + cos(a + b)) / 2, ...)."""
+    m = 2 * H + 1
+    zero = 4 * H + 1
+
+    def cos_index(r: int) -> int:
+        return 0 if r == 0 else 2 * r - 1
+
+    def sin_index(r: int) -> int:
+        return zero if r == 0 else 2 * r
+
+    kinds = ["c"] + ["c", "s"] * H
+    orders = [0] + [k for k in range(1, H + 1) for _ in (0, 1)]
+    first, second, sign = (np.zeros((m, m), dtype=int), np.zeros((m, m), dtype=int), np.zeros((m, m)))
+    for K in range(m):
+        for L in range(m):
+            k, l, difference = orders[K], orders[L], int(np.sign(orders[K] - orders[L]))
+            if kinds[K] == kinds[L]:
+                first[K, L], second[K, L] = cos_index(abs(k - l)), cos_index(k + l)
+                sign[K, L] = 1.0 if kinds[K] == "c" else -1.0
+            else:
+                first[K, L], second[K, L] = sin_index(k + l), sin_index(abs(k - l))
+                sign[K, L] = -difference if kinds[K] == "c" else difference
+    return first, second, sign
 
 
 def _may_vanish(coeff: np.ndarray) -> np.ndarray:

@@ -15,6 +15,7 @@
 #define NP @NP@
 #define NC @NC@
 #define NCM @NCM@
+#define NCB @NCB@
 #define NSW @NSW@
 #define NOUT @NOUT@
 #define DISCONT @DISCONT@
@@ -25,6 +26,7 @@
 #define NC_ALLOC (NC > 0 ? NC : 1)
 #define NCM_ALLOC (NCM > 0 ? NCM : 1)
 #define NSW_ALLOC (NSW > 0 ? NSW : 1)
+#define NCB_ALLOC (NCB > 0 ? NCB : 1)
 
 typedef struct {
     const casadi_real *p, *dp;
@@ -395,13 +397,21 @@ CASADI_SYMBOL_EXPORT int @P@_mg_batch(int which, long M, const casadi_real *t, c
     casadi_real w[SZ_W];
     long width = which == 0 || which == 2 || which == 7 ? NX : which == 1 || which == 6 ? NX * NX
                : which == 3 ? NOUT : which == 4 ? NSW : NSW * NX;
+    casadi_real cb[NCB_ALLOC], zero[NP];
+    if (which <= 2) {  /* what depends on the parameters (and dp) alone, once */
+        for (int i = 0; i < NP; ++i) zero[i] = 0;
+        arg[0] = p; arg[1] = which == 2 ? dp : zero; res[0] = cb;
+        @P@_batch_coef(arg, res, iw, w, 0);
+    }
     for (long j = 0; j < M; ++j) {
         res[0] = out + j * width;
         switch (which) {
-        case 0: arg[0] = t + j; arg[1] = X + j * NX; arg[2] = p; @P@_rhs(arg, res, iw, w, 0); break;
-        case 1: arg[0] = t + j; arg[1] = X + j * NX; arg[2] = p; @P@_jac(arg, res, iw, w, 0); break;
-        case 2: arg[0] = t + j; arg[1] = X + j * NX; arg[2] = p; arg[3] = dt + j; arg[4] = dX + j * NX;
-                arg[5] = dp; @P@_fwd(arg, res, iw, w, 0); break;
+        case 0: arg[0] = t + j; arg[1] = X + j * NX; arg[2] = p; arg[3] = cb; @P@_rhs_core(arg, res, iw, w, 0);
+                break;
+        case 1: arg[0] = t + j; arg[1] = X + j * NX; arg[2] = p; arg[3] = cb; @P@_jac_core(arg, res, iw, w, 0);
+                break;
+        case 2: arg[0] = t + j; arg[1] = X + j * NX; arg[2] = dt + j; arg[3] = dX + j * NX; arg[4] = p;
+                arg[5] = dp; arg[6] = cb; @P@_fwd_core(arg, res, iw, w, 0); break;
         case 3: arg[0] = t + j; arg[1] = X + j * NX; arg[2] = p; @P@_out(arg, res, iw, w, 0); break;
 #if NSW > 0
         case 4: arg[0] = X + j * NX; arg[1] = p; @P@_switch(arg, res, iw, w, 0); break;
@@ -460,8 +470,11 @@ CASADI_SYMBOL_EXPORT int @P@_mg_hb_residual(int H, casadi_real w, const casadi_r
     casadi_real *res[SZ_RES];
     casadi_int iw[SZ_IW];
     casadi_real wk[SZ_W];
-    casadi_real x[NX], f[NX];
+    casadi_real x[NX], f[NX], cb[NCB_ALLOC], zero[NP];
     long n_cross = 0;
+    for (int i = 0; i < NP; ++i) zero[i] = 0;
+    arg[0] = p; arg[1] = zero; res[0] = cb;
+    @P@_batch_coef(arg, res, iw, wk, 0);
     for (int i = 0; i < n; ++i) {
         DC[i * m] = 0;
         for (int k = 1; k <= H; ++k) {
@@ -576,8 +589,8 @@ CASADI_SYMBOL_EXPORT int @P@_mg_hb_residual(int H, casadi_real w, const casadi_r
                 x[n + i] = w * v;
             }
             casadi_real t = theta / w;
-            arg[0] = &t; arg[1] = x; arg[2] = p; res[0] = f;
-            @P@_rhs(arg, res, iw, wk, 0);
+            arg[0] = &t; arg[1] = x; arg[2] = p; arg[3] = cb; res[0] = f;
+            @P@_rhs_core(arg, res, iw, wk, 0);
             for (int i = 0; i < n; ++i) {  /* the projection (1/pi) int e g: 1/(2 pi) for the mean */
                 casadi_real g = f[n + i] * weight * inv_pi;
                 R[i * m] -= 0.5 * g;
