@@ -8,6 +8,8 @@ A *model reference* is a built-in name (``modelgen models``), a topology file
 
 from __future__ import annotations
 
+import hashlib
+
 import importlib.util
 from dataclasses import dataclass
 from functools import cached_property
@@ -188,13 +190,35 @@ class Model:
 
     def rest_state(self) -> np.ndarray:
         """Scaled state at rest in the static equilibrium (zero if the model has none)."""
-        x = np.zeros(self.casadi.n_states)
-        try:
-            static = self.static()
-        except SolveError:
-            return x
-        x[: self.casadi.n_dof] = static.state / static.length_scale
-        return x
+
+        def compute() -> list[float]:
+            x = np.zeros(self.casadi.n_states)
+            try:
+                static = self.static()
+            except SolveError:
+                return x.tolist()
+            x[: self.casadi.n_dof] = static.state / static.length_scale
+            return x.tolist()
+
+        if "_rest_state" not in self.__dict__:
+            self.__dict__["_rest_state"] = self._at_values("rest_state", compute)
+        return np.array(self.__dict__["_rest_state"], dtype=float)
+
+    def _at_values(self, name: str, compute):
+        """A small deterministic result at the model's parameter values (JSON), from the derivation cache when it
+        is there: the scales and the rest state come from CasADi's virtual machine, which a warm run of the
+        compiled kernel would otherwise import and start for them alone (about 30 ms)."""
+        from .numeric import model_cache
+
+        key = self.derivation_key
+        if key is None:
+            return compute()
+        parameters = hashlib.sha256(self.casadi.parameter_vector(0.0).tobytes()).hexdigest()[:24]
+        value = model_cache.load_value(key, parameters, name)
+        if value is None:
+            value = compute()
+            model_cache.store_value(key, parameters, name, value)
+        return value
 
     def initial_state(self, state=None) -> np.ndarray:
         """A given scaled initial state, checked, or the rest state."""
@@ -209,7 +233,9 @@ class Model:
     def scales(self) -> tuple[float, float]:
         """(omega_h [rad/s], length scale [m]) at the model's parameter values."""
         if "_scales" not in self.__dict__:
-            self.__dict__["_scales"] = virtual_machine(self.casadi).scales(self.casadi.parameter_vector(0.0))
+            scales = self._at_values("scales", lambda: list(virtual_machine(self.casadi).scales(
+                self.casadi.parameter_vector(0.0))))
+            self.__dict__["_scales"] = (float(scales[0]), float(scales[1]))
         return self.__dict__["_scales"]
 
     def omega_from_hz(self, f_hz: float) -> float:

@@ -88,12 +88,10 @@ class FrequencyResponse:
 
 def coordinate_extremes(outputs: np.ndarray, index: dict[str, int], length: float) -> dict[str, dict[str, float]]:
     """Max, min, mean and amplitude (half the range) of each named coordinate over samples of one orbit, / L."""
-    result = {}
-    for name, i in index.items():
-        u = outputs[:, i] / length
-        result[name] = {"max": float(u.max()), "min": float(u.min()), "mean": float(u.mean()),
-                        "amplitude": float((u.max() - u.min()) / 2)}
-    return result
+    u = outputs[:, list(index.values())] / length
+    highest, lowest, mean = u.max(axis=0).tolist(), u.min(axis=0).tolist(), u.mean(axis=0).tolist()
+    return {name: {"max": highest[k], "min": lowest[k], "mean": mean[k], "amplitude": (highest[k] - lowest[k]) / 2}
+            for k, name in enumerate(index)}
 
 
 class OrbitMeasures:

@@ -181,7 +181,7 @@ def compiler_calls(monkeypatch):
             calls.append(list(command))
         return real_run(command, *args, **kwargs)
 
-    monkeypatch.setattr(codegen.subprocess, "run", run)
+    monkeypatch.setattr(subprocess, "run", run)  # codegen imports it where it compiles
     return calls
 
 
@@ -192,7 +192,7 @@ def test_cache_reuses_the_library_and_keys_on_flags(spur_pair, fresh_cache, comp
     assert len(compiler_calls) == 1
     assert library.parent == fresh_cache and library.exists()
     assert sorted(p.name for p in fresh_cache.iterdir() if not p.name.endswith(".lock")) == \
-        [library.name, library.name + ".sha256"], "temporary files left in the cache"
+        sorted([library.name, library.name + ".sha256", "compilers.json"]), "temporary files left in the cache"
     mtime = library.stat().st_mtime_ns
 
     again = compile_library(generate_source(spur_pair.casadi))
@@ -454,3 +454,25 @@ def test_committed_generated_code_is_not_stale(case, seed_case_1, seed_case_2):
         pytest.fail(f"{directory} is missing: run `{command}` (from {REPO}) and commit the result")
     stale = generate_source(model.casadi).stale_files(directory)
     assert not stale, f"generated code in {directory} is stale ({', '.join(stale)}): run `{command}`"
+
+
+@pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
+def test_compiler_identity_is_asked_once_per_compiler_file(fresh_cache, monkeypatch):
+    """The first line of `cc --version`, then from the cache directory's record while the compiler's file is
+    unchanged; a record of another file (a stamp that does not match) is not used."""
+    compiler = find_compiler()
+    real_run = subprocess.run
+    asked = []
+
+    def run(command, *args, **kwargs):
+        asked.append(command)
+        return real_run(command, *args, **kwargs)
+
+    monkeypatch.setattr(subprocess, "run", run)
+    expected = real_run([compiler, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    assert codegen._compiler_identity.__wrapped__(compiler) == expected and len(asked) == 1
+    assert codegen._compiler_identity.__wrapped__(compiler) == expected and len(asked) == 1
+    record = fresh_cache / "compilers.json"
+    stamps = json.loads(record.read_text())
+    record.write_text(json.dumps({stamp + "-other": "wrong" for stamp in stamps}))
+    assert codegen._compiler_identity.__wrapped__(compiler) == expected and len(asked) == 2

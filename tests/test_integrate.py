@@ -150,3 +150,25 @@ def test_period_maps_fall_back_to_the_virtual_machine_with_a_warning(monkeypatch
     assert np.max(np.abs(end - reference)) < 2e-7  # RK4 at 200 steps: 5e-8
     if compiled is not None:
         assert np.allclose(end, compiled, rtol=1e-13, atol=1e-15)
+
+
+def test_settle_stops_on_the_periodic_orbit_and_not_before(duffing):
+    """The settled state is a fixed point of the period map (to the tolerance), reached in fewer periods than
+    the limit; with a limit below that it returns after exactly the limit, as a fixed settle would."""
+    from modelgen.solvers.integrate import advance, settle
+
+    maps = duffing.period_maps(200)
+    p = duffing.casadi.parameter_vector(1.2)
+    integrated = []
+
+    class Counting:
+        def advance(self, x0, q, periods):
+            integrated.append(periods)
+            return maps.advance(x0, q, periods)
+
+    x = settle(Counting(), duffing.rest_state(), p, 400, tolerance=1e-9)
+    assert sum(integrated) < 400
+    assert np.max(np.abs(advance(maps, x, p, 1) - x)) <= 2e-9 * (1 + np.max(np.abs(x)))
+    assert np.max(np.abs(advance(maps, duffing.rest_state(), p, 400) - x)) < 1e-7
+    short = settle(maps, duffing.rest_state(), p, 7, tolerance=1e-9)
+    assert np.allclose(short, advance(maps, duffing.rest_state(), p, 7), rtol=0, atol=1e-12)

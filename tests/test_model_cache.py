@@ -100,3 +100,38 @@ def test_equal_values_are_part_of_the_key_other_values_are_not():
     zeros, equal = model_cache.value_pattern(default.values, [p.name for p in default.values.table
                                                                 if p.kind == "real"])
     assert any({"J_a1", "J_a2"} <= set(group) for group in equal)
+
+
+def test_scales_and_rest_state_come_from_the_cache_once_computed(fresh_cache, monkeypatch):
+    """A second model instance at the same values reads its scales and rest state from the cache, equal to the
+    computed ones, without the virtual machine; other values compute their own."""
+    import modelgen.pipeline as pipeline
+
+    first = load_model("double-mesh-helical")
+    scales, rest = first.scales(), first.rest_state()
+    static = first.static()
+    assert np.allclose(rest[: first.casadi.n_dof], static.state / static.length_scale, rtol=0, atol=0)
+
+    def no_virtual_machine(*args, **kwargs):
+        raise AssertionError("the virtual machine was started")
+
+    monkeypatch.setattr(pipeline, "virtual_machine", no_virtual_machine)
+    again = load_model("double-mesh-helical")
+    assert again.scales() == scales
+    assert np.array_equal(again.rest_state(), rest)
+    other = load_model("double-mesh-helical", {"k_mesh": 6e8})
+    with pytest.raises(AssertionError, match="virtual machine"):
+        other.scales()
+
+
+def test_small_results_are_kept_for_the_latest_parameter_sets_only(fresh_cache):
+    for i in range(model_cache.VALUES_KEPT + 6):
+        model_cache.store_value("key", f"set{i}", "scales", [float(i), 1.0])
+    assert model_cache.load_value("key", "set0", "scales") is None
+    assert model_cache.load_value("key", "set5", "scales") is None
+    assert model_cache.load_value("key", "set6", "scales") == [6.0, 1.0]
+    last = model_cache.VALUES_KEPT + 5
+    assert model_cache.load_value("key", f"set{last}", "scales") == [float(last), 1.0]
+    model_cache.store_value("key", "set6", "rest_state", [0.5])  # a second result of a kept set
+    assert model_cache.load_value("key", "set6", "scales") == [6.0, 1.0]
+    assert model_cache.load_value("key", "set6", "rest_state") == [0.5]

@@ -12,7 +12,7 @@ from ..responses import FrequencyResponse, OrbitMeasures, package_branch
 from ..solvers.continuation import Branch, Settings, continue_branch, default_step
 from ..solvers.hb import HarmonicBalance, HBProblem, build_harmonic_balance, from_time_series
 from ..numeric.kernel import BATCH_OUTPUTS
-from ..solvers.integrate import advance
+from ..solvers.integrate import settle
 
 
 class _Measures:
@@ -29,14 +29,14 @@ class _Measures:
         return self.orbit(self.hb.kernel.batch(BATCH_OUTPUTS, times, states, p))
 
 
-def starting_guess(model: Model, hb: HarmonicBalance, omega: float, p: np.ndarray, settle: int = 400,
+def starting_guess(model: Model, hb: HarmonicBalance, omega: float, p: np.ndarray, periods: int = 400,
                    steps: int | None = None) -> np.ndarray:
-    """HB unknowns from the steady state reached by time integration (period nu)."""
+    """HB unknowns from the steady state reached by time integration (at most ``periods`` periods), period nu."""
     steps = steps or max(400, 8 * hb.harmonics)
     maps = model.period_maps(steps, events=True)
     q = np.array(p, dtype=float)
     q[0] = omega
-    x = advance(maps, model.rest_state(), q, settle)
+    x = settle(maps, model.rest_state(), q, periods)
     _, X, _ = maps.trajectory(x, q, periods=hb.nu)
     return from_time_series(X[:-1], model.casadi.n_dof, hb.harmonics)
 

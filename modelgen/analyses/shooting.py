@@ -16,7 +16,7 @@ from ..memory import format_bytes
 from ..pipeline import Model
 from ..responses import FrequencyResponse, OrbitMeasures, package_branch
 from ..solvers.continuation import Branch, Settings, continue_branch, default_step
-from ..solvers.integrate import advance
+from ..solvers.integrate import settle
 from ..solvers.shooting import (Shooting, ShootingProblem, build_shooting, check_memory, memory_estimate,
                                 spread_over_segments)
 
@@ -64,11 +64,11 @@ class _Tracer:
                                resume=previous)
 
 
-def shooting_start(model: Model, omega: float, p: np.ndarray, steps: int, settle: int = 300) -> np.ndarray:
-    """State on the steady orbit reached by time integration from the static equilibrium."""
+def shooting_start(model: Model, omega: float, p: np.ndarray, steps: int, periods: int = 300) -> np.ndarray:
+    """State on the steady orbit reached by time integration from the static equilibrium (at most ``periods``)."""
     q = np.array(p, dtype=float)
     q[0] = omega
-    return advance(model.period_maps(steps), model.rest_state(), q, settle)
+    return settle(model.period_maps(steps), model.rest_state(), q, periods)
 
 
 def shooting_response(model: Model, omega_min: float, omega_max: float, steps: int = 200, segments: int = 1,

@@ -24,9 +24,7 @@ import hashlib
 import os
 import platform
 import shutil
-import subprocess
 import sys
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable, Iterator, Mapping, Sequence, TypeVar
@@ -89,6 +87,8 @@ def generate_source(model: CasadiModel) -> GeneratedSource:
 def generate_c(c_name: str, functions: list[ca.Function]) -> dict[str, bytes]:
     """One C translation unit (``<c_name>.c`` and its header) holding ``functions``."""
     import casadi as ca
+
+    import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
         generator = ca.CodeGenerator(f"{c_name}.c", {"with_header": True})
@@ -182,10 +182,13 @@ def cache_dir(warn: Warn | None = None) -> Path:
     if key not in _USABLE:
         try:
             configured.mkdir(parents=True, exist_ok=True)
-            with tempfile.NamedTemporaryFile(dir=configured, prefix=".probe-"):
-                pass
+            probe = configured / f".probe-{os.getpid()}-{id(_USABLE)}"
+            os.close(os.open(probe, os.O_CREAT | os.O_EXCL | os.O_WRONLY))
+            os.unlink(probe)
             _USABLE[key] = configured
         except OSError as exc:
+            import tempfile
+
             fallback = Path(tempfile.mkdtemp(prefix="modelgen-cache-"))
             atexit.register(shutil.rmtree, fallback, True)
             (warn or _stderr)(f"warning: the cache directory {configured} cannot be written "
@@ -202,11 +205,37 @@ def compiler_identity(compiler: str) -> str:
 
 @functools.lru_cache(maxsize=8)
 def _compiler_identity(compiler: str) -> str:
+    """From the cache directory while the compiler's file is unchanged (a warm run would otherwise start the
+    compiler once just to ask it)."""
+    import json
+
+    try:
+        info = os.stat(compiler)
+        stamp = f"{os.path.realpath(compiler)}:{info.st_size}:{info.st_mtime_ns}"
+    except OSError:
+        stamp = None
+    record = cache_dir() / "compilers.json"
+    try:
+        known = json.loads(record.read_text())
+    except (OSError, ValueError):
+        known = {}
+    if not isinstance(known, dict):
+        known = {}
+    if stamp is not None and isinstance(known.get(stamp), str):
+        return known[stamp]
+    import subprocess
+
     try:
         version = subprocess.run([compiler, "--version"], capture_output=True, text=True, timeout=30).stdout
     except (OSError, subprocess.SubprocessError):
         version = ""
-    return version.splitlines()[0] if version else compiler
+    identity = version.splitlines()[0] if version else compiler
+    if stamp is not None:
+        try:
+            atomic_write(record, json.dumps({**known, stamp: identity}, sort_keys=True).encode())
+        except OSError:
+            pass
+    return identity
 
 
 def _cpu_identity() -> str:
@@ -338,6 +367,8 @@ def unit_flags(flags: tuple[str, ...], size: int) -> tuple[str, ...]:
 def _compile(c_name: str, source: "bytes | Sequence[bytes]", compiler: str, flags: tuple[str, ...],
              directory: Path, library: Path):
     """Compile into a temporary file, then move it and its checksum into place (each atomic)."""
+    import tempfile
+
     units = (source,) if isinstance(source, bytes) else tuple(source)
     with tempfile.TemporaryDirectory(dir=directory) as tmp:
         out = Path(tmp) / library.name
@@ -367,6 +398,8 @@ def _compile(c_name: str, source: "bytes | Sequence[bytes]", compiler: str, flag
 
 def _run_compiler(c_name: str, compiler: str, arguments: list[str], cwd: str, out: Path) -> None:
     try:
+        import subprocess
+
         result = subprocess.run([compiler, *arguments], capture_output=True, text=True, cwd=cwd)
     except OSError as exc:
         raise BuildError(f"compiling {c_name}.c failed: cannot run the compiler {compiler}: "

@@ -33,7 +33,8 @@ if TYPE_CHECKING:
 
 FORMAT = 2
 PACKAGE = Path(__file__).resolve().parent.parent
-CODE = ("catalog.py", "params.py", "symbolic", "numeric")
+CODE = ("catalog.py", "params.py", "symbolic", "numeric", "equilibrium.py")
+VALUES_KEPT = 64  # parameter sets whose small results (scales, rest state) a model keeps
 
 
 @functools.lru_cache(maxsize=1)
@@ -121,6 +122,26 @@ def load(key: str, stage: str) -> dict | None:
     if data.get("sha256") != _checksum(data):
         return _damaged(path, "does not match its checksum (damaged)")
     return data
+
+
+def load_value(key: str, parameters: str, name: str):
+    """A small result of the model ``key`` at the parameter set with hash ``parameters`` (None if not stored)."""
+    data = load(key, "values")
+    entry = data.get("entries", {}).get(parameters) if data is not None else None
+    return entry.get(name) if isinstance(entry, dict) else None
+
+
+def store_value(key: str, parameters: str, name: str, value) -> None:
+    """Keep a small result (JSON) of the model at one parameter set; the oldest sets are dropped beyond
+    VALUES_KEPT, so that a parameter study does not grow the cache without bound."""
+    data = load(key, "values")
+    entries = dict(data["entries"]) if data is not None and isinstance(data.get("entries"), dict) else {}
+    entry = entries.pop(parameters, {})
+    entry = {**(entry if isinstance(entry, dict) else {}), name: value}
+    entries[parameters] = entry
+    while len(entries) > VALUES_KEPT:
+        entries.pop(next(iter(entries)))
+    store(key, "values", {"format": FORMAT, "entries": entries})
 
 
 def _damaged(path: Path, problem: str) -> None:

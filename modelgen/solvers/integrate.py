@@ -6,7 +6,6 @@ Knows states, parameters and outputs, not gear trains.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import signal
 import sys
@@ -60,6 +59,22 @@ class Trajectory:
 def advance(maps: PeriodMaps, x0, p, periods: int) -> np.ndarray:
     """State after ``periods`` excitation periods (one call of the kernel)."""
     return maps.advance(x0, p, periods)
+
+
+def settle(maps: PeriodMaps, x0, p, max_periods: int, tolerance: float = 1e-7, chunk: int = 10) -> np.ndarray:
+    """State on the attracting periodic orbit: ``chunk`` periods at a time until the last period map moves the
+    state by less than ``tolerance`` (relative), at most ``max_periods`` periods (a start for Newton: a
+    period-1 orbit is reached in tens of periods where a fixed settle would integrate hundreds)."""
+    x = np.array(x0, dtype=float)
+    done = 0
+    while done < max_periods:
+        step = min(chunk, max_periods - done)
+        before = maps.advance(x, p, step - 1)
+        x = maps.advance(before, p, 1)
+        done += step
+        if np.max(np.abs(x - before)) <= tolerance * (1 + np.max(np.abs(x))):
+            break
+    return x
 
 
 def record(maps: PeriodMaps, x0, p, settle: int, periods: int) -> Trajectory:
@@ -182,6 +197,8 @@ def sweep_both(maps: PeriodMaps, p, omegas, x0, settle: int, periods: int,
     done = done or {}
     jobs = {d: dict(maps=maps, p=np.array(p, dtype=float), omegas=list(omegas), x0=np.asarray(x0), settle=settle,
                     periods=periods, direction=d, done=tuple(done.get(d, ()))) for d in ("up", "down")}
+    import multiprocessing  # here: a run that sweeps in one process does not pay for its import
+
     can_fork = parallel and sys.platform != "win32" and "fork" in multiprocessing.get_all_start_methods()
     if not can_fork:
         return sweep(**jobs["up"], progress=progress, stop=stop), sweep(**jobs["down"], stop=stop)
