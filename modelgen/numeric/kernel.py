@@ -350,8 +350,8 @@ class Kernel:
         functions (the algorithm of :meth:`modelgen.solvers.hb.HarmonicBalance.residual`), in one call.
 
         ``constants``: addresses of s0 and G of the switching functions, the number of grid points and the
-        address of their basis, the number of Gauss-Legendre rules (8, 16, ... nodes) and the addresses of their
-        nodes and weights (arrays the caller keeps alive). Returns (R or None, nodes, weights, crossings,
+        address of their basis (arrays the caller keeps alive), and the Gauss-Legendre rules
+        (:class:`modelgen.solvers.hb.GaussRules`, extended here when a piece first needs one). Returns (R or None, nodes, weights, crossings,
         switching function of each crossing).
         """
         m = 2 * H + 1
@@ -359,9 +359,14 @@ class Kernel:
         X = _vector(X, nm, "the harmonic-balance unknowns")
         p = _vector(p, len(self.model.parameter_names), "the parameter vector")
         out = np.empty(nm + 2 + 4 * capacity + nm + 3 * m)
-        s0, G, n_grid, grid, n_rules, rule_x, rule_w = constants
-        code = self._lib.hb_residual(H, w, X.ctypes.data, p.ctypes.data, s0, G, n_grid, grid, n_uniform, bandwidth,
-                                     n_rules, rule_x, rule_w, capacity, residual, out.ctypes.data)
+        s0, G, n_grid, grid, rules = constants
+        while True:
+            code = self._lib.hb_residual(H, w, X.ctypes.data, p.ctypes.data, s0, G, n_grid, grid, n_uniform,
+                                         bandwidth, rules.count, rules.x_addresses, rules.w_addresses, capacity,
+                                         residual, out.ctypes.data)
+            if code != 5:
+                break
+            rules.add(int(out[nm]))  # a Gauss rule no piece needed before
         if code:
             what = {1: "the contact changes of the orbit could not be located",
                     2: "more contact changes or nodes than the buffers hold",

@@ -102,8 +102,8 @@ def memory_estimate(n_dof: int, H: int, N: int, n_switches: int = 0, stability: 
 
     ``varying``: the entries of the sample Jacobians' acceleration rows that change along an orbit (see
     :func:`varying_entries`; default all 2 n_dof^2). An upper estimate (it adds phases whose arrays are not all
-    alive at once): the peak of the arrays allocated in a continuation, traced by tracemalloc, is 0.9 of it
-    for duffing at H = 200 and 400, and 0.4 to 0.5 for the seed model at H = 20 to 80.
+    alive at once): the peak of the arrays allocated in a continuation, traced by tracemalloc in a fresh process,
+    is 0.8 of it for duffing at H = 200 and 400, and 0.6 to 0.75 for the seed model at H = 20 to 80.
     """
     m = 2 * H + 1
     n = n_dof * m
@@ -112,7 +112,9 @@ def memory_estimate(n_dof: int, H: int, N: int, n_switches: int = 0, stability: 
     nodes = N if n_switches == 0 else int(2.5 * N) + 48 * n_switches
     doubles = 8 * (n + 1) ** 2                      # D^2 (Kronecker), Jacobian, bordered matrix, inverse, LU copies
     doubles += max(8 * m, 64) * (m + n_switches)    # the grid on which contact changes are bracketed
-    doubles += nodes * m * (4 + 3 * varying)        # bases, and the projections of the varying entries
+    doubles += nodes * m * 4                        # bases E and E D, the projection P
+    doubles += nodes * (4 * H + 1) * 3              # harmonics 0..2H at the nodes, and their complex running products
+    doubles += (4 * varying + 3) * m * m            # product-to-sum blocks of the varying entries, index tables
     doubles += nodes * 4 * n_dof**2                 # sample Jacobians
     if stability == "hill":
         doubles += 20 * n**2                        # the companion eigenproblem of size 2n, complex vectors
@@ -347,16 +349,13 @@ class HarmonicBalance(OnKernel):
         if "rules" not in cache:
             H, N = self.harmonics, self.samples
             crossings = self.model.n_switches * 2 * H   # a trigonometric polynomial of degree H has <= 2H roots
-            cache["rules"] = _gauss_table(gauss_nodes(N - 1, 2 * np.pi) // 8)
+            cache["rules"] = GaussRules(gauss_nodes(N - 1, 2 * np.pi) // 8)
             cache["capacity"] = max(N, int(0.35 * (N - 1) * 2 * np.pi) + 20 * crossings + 8)
         key = np.asarray(p, dtype=float)[1:].tobytes()
         if cache.get("c_constants", (None,))[0] != key:
             s0, G = self._affine_switches_at(p) if self.model.n_switches else (np.zeros(1), np.zeros((1, 1)))
-            keep = (np.ascontiguousarray(s0, dtype=float), np.ascontiguousarray(G, dtype=float), cache["grid_basis"],
-                    *cache["rules"][1:])
-            n_rules = cache["rules"][0]
-            addresses = (keep[0].ctypes.data, keep[1].ctypes.data, len(keep[2]), keep[2].ctypes.data, n_rules,
-                         keep[3].ctypes.data, keep[4].ctypes.data)
+            keep = (np.ascontiguousarray(s0, dtype=float), np.ascontiguousarray(G, dtype=float), cache["grid_basis"])
+            addresses = (keep[0].ctypes.data, keep[1].ctypes.data, len(keep[2]), keep[2].ctypes.data, cache["rules"])
             cache["c_constants"] = (key, addresses, keep)
         return self.kernel.hb_residual(self.harmonics, omega / self.nu, X, self._p(omega, p), cache["c_constants"][1],
                                        self.samples, self.samples - 1, cache["capacity"], residual)
@@ -516,11 +515,20 @@ class HarmonicBalance(OnKernel):
         return delta + np.kron(np.eye(n), 2 * w * self._cache["D"])
 
 
-@functools.lru_cache(maxsize=8)
-def _gauss_table(n_rules: int) -> tuple[int, np.ndarray, np.ndarray]:
-    """The Gauss-Legendre rules with 8, 16, ..., 8 n_rules nodes on [-1, 1], nodes and weights concatenated."""
-    rules = [np.polynomial.legendre.leggauss(8 * r) for r in range(1, n_rules + 1)]
-    return n_rules, np.concatenate([x for x, _ in rules]), np.concatenate([w for _, w in rules])
+class GaussRules:
+    """Gauss-Legendre rules on [-1, 1] with 8, 16, ..., 8 count nodes, each computed when a piece first needs it
+    (a rule of q nodes costs an eigenproblem of size q), with the addresses of their nodes and weights for C."""
+
+    def __init__(self, count: int):
+        self.count = count
+        self.rules: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # keeps the arrays the addresses point to
+        self._x, self._w = np.zeros(count, dtype=np.uint64), np.zeros(count, dtype=np.uint64)
+        self.x_addresses, self.w_addresses = self._x.ctypes.data, self._w.ctypes.data
+
+    def add(self, nodes: int) -> None:
+        x, w = np.polynomial.legendre.leggauss(nodes)
+        self.rules[nodes] = (x, w)
+        self._x[nodes // 8 - 1], self._w[nodes // 8 - 1] = x.ctypes.data, w.ctypes.data
 
 
 def projected_jacobian(gy, gv, P, E, ED, w: float, theta, weights) -> np.ndarray:

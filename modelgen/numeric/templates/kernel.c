@@ -433,12 +433,13 @@ CASADI_SYMBOL_EXPORT int @P@_mg_batch(int which, long M, const casadi_real *t, c
  * state, s = s0 + G x with G NSW x NX row-major). Unknowns X: per coordinate i the coefficients
  * [a_0, a_1, b_1, ..., a_H, b_H] of the base frequency w, X[i * m + k], m = 2H + 1.
  *   R_i = w^2 D^2 C_i - (1/pi) int e(theta) g_i(theta / w, E C, w E D C, p) dtheta
- * On a piece between crossings a Gauss-Legendre rule of 8 ceil((0.35 K L + 12) / 8) nodes (from the
- * table rule_x/rule_w of the rules with 8, 16, ..., 8 n_rules nodes, concatenated); without crossings the
+ * On a piece between crossings a Gauss-Legendre rule of 8 ceil((0.35 K L + 12) / 8) nodes (rule_x[r - 1],
+ * rule_w[r - 1]: nodes and weights of the rule with 8 r nodes, NULL if not computed yet); without crossings the
  * uniform rule of n_uniform nodes. grid_basis (n_grid x m) brackets the roots. Writes into out (one buffer,
  * laid out below) R (if want_residual), the nodes and weights and the sorted crossings with their switching
  * function (up to capacity each), counts = [nodes, crossings]. Returns 0, 1 a crossing that did not converge,
- * 2 capacity exceeded, 4 a piece needing a rule beyond the table.
+ * 2 capacity exceeded, 4 a piece needing a rule beyond the table, 5 a rule not computed yet (its node count
+ * in counts[0]: the caller computes it and calls again).
  * ---------------------------------------------------------------------------------------------- */
 
 static void mg_harmonics(casadi_real theta, int H, casadi_real *E) {
@@ -456,8 +457,9 @@ static void mg_harmonics(casadi_real theta, int H, casadi_real *E) {
 CASADI_SYMBOL_EXPORT int @P@_mg_hb_residual(int H, casadi_real w, const casadi_real *X, const casadi_real *p,
                                             const casadi_real *s0, const casadi_real *G, int n_grid,
                                             const casadi_real *grid_basis, int n_uniform, int bandwidth,
-                                            int n_rules, const casadi_real *rule_x, const casadi_real *rule_w,
-                                            long capacity, int want_residual, casadi_real *out) {
+                                            int n_rules, const casadi_real *const *rule_x,
+                                            const casadi_real *const *rule_w, long capacity, int want_residual,
+                                            casadi_real *out) {
     enum { n = NX / 2 };
     const int m = 2 * H + 1;
     const casadi_real two_pi = 6.283185307179586, inv_pi = 0.3183098861837907;
@@ -563,9 +565,9 @@ CASADI_SYMBOL_EXPORT int @P@_mg_hb_residual(int H, casadi_real w, const casadi_r
             half = 0.5 * (hi - lo);
             q = 8 * (long)ceil((0.35 * bandwidth * (hi - lo) + 12) / 8);
             if (q > 8L * n_rules) return 4;
-            long offset = 8 * (q / 8 - 1) * (q / 8) / 2;  /* rules of 8, 16, ... nodes before this one */
-            xi = rule_x + offset;
-            wi = rule_w + offset;
+            xi = rule_x[q / 8 - 1];
+            wi = rule_w[q / 8 - 1];
+            if (!xi || !wi) { counts[0] = (casadi_real)q; return 5; }  /* the caller computes this rule, calls again */
         }
         for (long j = 0; j < q; ++j) {
             casadi_real theta, weight;
