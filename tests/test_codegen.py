@@ -191,8 +191,9 @@ def test_cache_reuses_the_library_and_keys_on_flags(spur_pair, fresh_cache, comp
     library = compile_library(generated)
     assert len(compiler_calls) == 1
     assert library.parent == fresh_cache and library.exists()
-    assert sorted(p.name for p in fresh_cache.iterdir() if not p.name.endswith(".lock")) == \
-        sorted([library.name, library.name + ".sha256", "compilers.json"]), "temporary files left in the cache"
+    kept = {"compilers.json", "models"}  # the compiler's identity, the derivation cache (a model's scales)
+    assert sorted(p.name for p in fresh_cache.iterdir() if not p.name.endswith(".lock") and p.name not in kept) \
+        == [library.name, library.name + ".sha256"], "temporary files left in the cache"
     mtime = library.stat().st_mtime_ns
 
     again = compile_library(generate_source(spur_pair.casadi))
