@@ -24,7 +24,9 @@ Functions generated (prefix ``<c_name>_k``):
     the switching functions of the clearance laws (see ``CasadiModel.switch_names``);
 ``rhs``, ``jac``, ``fwd``, ``out`` (t, x, p, ...)
     the scaled right-hand side, its dense Jacobian, a directional derivative and
-    the outputs, in model time (harmonic balance, saltation, outputs).
+    the outputs, in model time (harmonic balance, saltation, outputs); the library
+    evaluates the first three as cores ``rhs_core``, ``jac_core``, ``fwd_core`` on
+    coefficients ``batch_coef(p, dp)`` computed once per batch (3-5x faster per node).
 
 The loops of ``templates/kernel.c`` also hold the harmonic-balance residual (crossings, Gauss pieces,
 right-hand side at the nodes and projection in one call).

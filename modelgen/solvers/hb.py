@@ -21,12 +21,17 @@ crossings the uniform N-point rule of AFT is used, which is exact for those
 integrands too. The residual is then the exact Fourier integral of the
 piecewise-smooth force, continuously differentiable in C (the crossings move
 smoothly with it and the force is continuous across them), whatever N beyond
-the integrand's bandwidth: N sets an accuracy, not a smoothness. The Jacobian is the
+the integrand's bandwidth: N sets an accuracy, not a smoothness. On the compiled
+kernel the whole residual (crossings, pieces, right-hand side at the nodes,
+projection) is one C call; this module's NumPy version is the reference it is
+tested against and what runs on the virtual machine. The Jacobian is the
 exact derivative of that residual: the sample Jacobians of the model (one
-batch call of compiled C) projected by one dense product,
-dR_i/dC_j = w^2 D^2 delta_ij - P diag(g_y,ij) E - w P diag(g_v,ij) E D; a
-right-hand side that jumps at a crossing (damping in contact only) adds the
-boundary terms of the moving integration limits.
+batch call of compiled C) projected,
+dR_i/dC_j = w^2 D^2 delta_ij - P diag(g_y,ij) E - w P diag(g_v,ij) E D, the
+entries that vary along the orbit through the harmonics 0..2H of each (the
+product-to-sum identities, exact at every node); a right-hand side that jumps
+at a crossing (damping in contact only) adds the boundary terms of the moving
+integration limits.
 
 Stability comes from the monodromy matrix over one period of the flow started
 on the harmonic-balance orbit (the kernel's product of RK4 step Jacobians, steps
