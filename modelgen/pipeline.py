@@ -9,7 +9,6 @@ A *model reference* is a built-in name (``modelgen models``), a topology file
 from __future__ import annotations
 
 import hashlib
-
 import importlib.util
 from dataclasses import dataclass
 from functools import cached_property

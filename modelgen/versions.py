@@ -15,12 +15,9 @@ import sys
 def installed_version(package: str) -> str | None:
     """The version of an installed distribution (None if it is not installed).
 
-    An imported module's ``__version__``, else the name of its ``<name>-<version>.dist-info`` directory on
-    ``sys.path``, else importlib.metadata (eggs, unusual layouts).
+    From the name of its ``<name>-<version>.dist-info`` directory on ``sys.path`` (whether or not the package
+    is imported, so that a cache key does not depend on it), else importlib.metadata (eggs, unusual layouts).
     """
-    module = sys.modules.get(package)
-    if module is not None and isinstance(getattr(module, "__version__", None), str):
-        return module.__version__
     prefix = package.replace("-", "_").lower() + "-"
     for entry in sys.path:
         try:

@@ -86,9 +86,9 @@ def generate_source(model: CasadiModel) -> GeneratedSource:
 
 def generate_c(c_name: str, functions: list[ca.Function]) -> dict[str, bytes]:
     """One C translation unit (``<c_name>.c`` and its header) holding ``functions``."""
-    import casadi as ca
-
     import tempfile
+
+    import casadi as ca
 
     with tempfile.TemporaryDirectory() as tmp:
         generator = ca.CodeGenerator(f"{c_name}.c", {"with_header": True})
