@@ -10,7 +10,8 @@ from ..errors import SolveError
 from ..pipeline import Model
 from ..responses import FrequencyResponse, OrbitMeasures, package_branch
 from ..solvers.continuation import Branch, Settings, continue_branch, default_step
-from ..solvers.hb import HarmonicBalance, HBProblem, build_harmonic_balance, from_time_series
+from ..solvers.hb import (HarmonicBalance, HBProblem, basis, build_harmonic_balance, derivative_matrix,
+                          from_time_series)
 from ..numeric.kernel import BATCH_OUTPUTS
 from ..solvers.integrate import settle
 
@@ -21,12 +22,14 @@ class _Measures:
     def __init__(self, model: Model, hb: HarmonicBalance, samples: int = 128):
         self.model, self.hb = model, hb
         self.theta = 2 * np.pi * np.arange(samples) / samples
+        self.basis = basis(hb.harmonics, self.theta)            # the same grid at every point
+        self.rate_basis = self.basis @ derivative_matrix(hb.harmonics)
         self.orbit = OrbitMeasures(model.casadi, model.scales()[1])
 
     def __call__(self, x, omega, p):
-        states = self.hb.states_at(x, omega, self.theta)
-        times = self.theta / (omega / self.hb.nu)
-        return self.orbit(self.hb.kernel.batch(BATCH_OUTPUTS, times, states, p))
+        C, w = self.hb.coefficients(x), omega / self.hb.nu
+        states = np.hstack([self.basis @ C, w * (self.rate_basis @ C)])
+        return self.orbit(self.hb.kernel.batch(BATCH_OUTPUTS, self.theta / w, states, p))
 
 
 def starting_guess(model: Model, hb: HarmonicBalance, omega: float, p: np.ndarray, periods: int = 400,
