@@ -541,6 +541,7 @@ CASADI_SYMBOL_EXPORT int @P@_mg_hb_residual(int H, casadi_real w, const casadi_r
     }
 #else
     (void)s0; (void)G; (void)n_grid; (void)grid_basis; (void)bandwidth; (void)n_rules; (void)rule_x; (void)rule_w;
+    (void)dcoeff;
 #endif
     counts[1] = (casadi_real)n_cross;
     if (R) {
