@@ -434,3 +434,24 @@ def test_basis_is_cos_and_sin_of_each_multiple():
         assert E.shape == (50, 2 * H + 1) and np.all(E[:, 0] == 1)
         assert np.max(np.abs(E[:, 1::2] - np.cos(np.outer(theta, k)))) < 1e-13
         assert np.max(np.abs(E[:, 2::2] - np.sin(np.outer(theta, k)))) < 1e-13
+
+
+@pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
+def test_compiled_residual_matches_the_reference_with_many_contact_changes(seed_case_1):
+    """Random unknowns up to amplitudes far beyond the backlash (tens of contact changes a period, up to the
+    2H roots a switching function can have) at random frequencies: the kernel's residual is the NumPy one."""
+    rng = np.random.default_rng(11)
+    most = 0
+    for H in (2, 7, 15):
+        compiled = build_harmonic_balance(seed_case_1.kernel(), H)
+        reference = build_harmonic_balance(seed_case_1.kernel(compiled=False), H)
+        m = 2 * H + 1
+        for _ in range(10):
+            X = rng.normal(size=compiled.n_unknowns) * rng.choice([0.3, 1.0, 3.0])
+            X[0] += 1.0
+            X[m] += 1.0
+            p = seed_case_1.casadi.parameter_vector(rng.uniform(0.4, 3.9))
+            R_fast, R_slow = compiled.residual(X, p[0], p), reference.residual(X, p[0], p)
+            assert np.max(np.abs(R_fast - R_slow)) < 1e-13 * np.max(np.abs(R_slow))
+            most = max(most, len(compiled.quadrature(X, p[0], p).crossings))
+    assert most >= 40
