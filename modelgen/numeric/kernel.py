@@ -40,9 +40,7 @@ from __future__ import annotations
 import ctypes
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Mapping
-
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
 
@@ -353,8 +351,8 @@ class Kernel:
 
         ``constants``: addresses of s0 and G of the switching functions, the number of grid points and the
         address of their basis (arrays the caller keeps alive), and the Gauss-Legendre rules
-        (:class:`modelgen.solvers.hb.GaussRules`, extended here when a piece first needs one). Returns (R or None, nodes, weights, crossings,
-        switching function of each crossing).
+        (:class:`modelgen.solvers.hb.GaussRules`, extended here when a piece first needs one). Returns (R or
+        None, nodes, weights, crossings, switching function of each crossing).
         """
         m = 2 * H + 1
         nm = self.n // 2 * m
@@ -368,7 +366,7 @@ class Kernel:
                                          residual, out.ctypes.data)
             if code != 5:
                 break
-            rules.add(int(out[nm]))  # a Gauss rule no piece needed before
+            rules.rule(int(out[nm]))  # a Gauss rule no piece needed before
         if code:
             what = {1: "the contact changes of the orbit could not be located",
                     2: "more contact changes or nodes than the buffers hold",

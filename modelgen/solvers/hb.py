@@ -226,7 +226,8 @@ class HarmonicBalance(OnKernel):
             KD2=np.kron(np.eye(self.n_dof), derivative_matrix(H) @ derivative_matrix(H)),
             uniform=uniform, uniform_weights=np.full(N, 2 * np.pi / N), uniform_basis=basis(H, uniform),
             grid=grid, grid_basis=basis(H, grid), scale=np.r_[1 / (2 * np.pi), np.full(2 * H, 1 / np.pi)],
-            affine=_affine_switches(self.kernel), gauss={},
+            affine=_affine_switches(self.kernel),
+            rules=GaussRules(gauss_nodes(N - 1, 2 * np.pi) // 8),  # the pieces' rules, shared by C and NumPy
         )
 
     @property
@@ -348,13 +349,12 @@ class HarmonicBalance(OnKernel):
         functions); otherwise in NumPy, which is also the reference they are tested against."""
         return self.backend == "c" and (self.model.n_switches == 0 or self._cache["affine"])
 
-    def _in_c(self, X, omega: float, p, residual: bool):
-        """The kernel's harmonic-balance call: (R or None, nodes, weights, crossings, switches)."""
+    def _in_c(self, X, omega: float, p, residual: bool) -> tuple[np.ndarray | None, Quadrature]:
+        """The kernel's harmonic-balance call: the residual (or None) and the quadrature it integrated with."""
         cache = self._cache
-        if "rules" not in cache:
+        if "capacity" not in cache:
             H, N = self.harmonics, self.samples
             crossings = self.model.n_switches * 2 * H   # a trigonometric polynomial of degree H has <= 2H roots
-            cache["rules"] = GaussRules(gauss_nodes(N - 1, 2 * np.pi) // 8)
             cache["capacity"] = max(N, int(0.35 * (N - 1) * 2 * np.pi) + 20 * crossings + 8)
         key = np.asarray(p, dtype=float)[1:].tobytes()
         if cache.get("c_constants", (None,))[0] != key:
@@ -362,18 +362,19 @@ class HarmonicBalance(OnKernel):
             keep = (np.ascontiguousarray(s0, dtype=float), np.ascontiguousarray(G, dtype=float), cache["grid_basis"])
             addresses = (keep[0].ctypes.data, keep[1].ctypes.data, len(keep[2]), keep[2].ctypes.data, cache["rules"])
             cache["c_constants"] = (key, addresses, keep)
-        return self.kernel.hb_residual(self.harmonics, omega / self.nu, X, self._p(omega, p), cache["c_constants"][1],
-                                       self.samples, self.samples - 1, cache["capacity"], residual)
+        R, theta, weights, crossings, switches = self.kernel.hb_residual(
+            self.harmonics, omega / self.nu, X, self._p(omega, p), cache["c_constants"][1], self.samples,
+            self.samples - 1, cache["capacity"], residual)
+        if len(crossings) == 0:
+            return R, Quadrature(cache["uniform"], cache["uniform_weights"], cache["uniform_basis"], crossings,
+                                 switches)
+        return R, Quadrature(theta, weights, basis(self.harmonics, theta), crossings, switches)
 
     def quadrature(self, X, omega: float, p) -> Quadrature:
         """The uniform N-point rule on a smooth orbit; Gauss nodes on each piece between crossings otherwise."""
         cache = self._cache
         if self.in_c:
-            _, theta, weights, crossings, switches = self._in_c(X, omega, p, residual=False)
-            if len(crossings) == 0:
-                return Quadrature(cache["uniform"], cache["uniform_weights"], cache["uniform_basis"], crossings,
-                                  switches)
-            return Quadrature(theta, weights, basis(self.harmonics, theta), crossings, switches)
+            return self._in_c(X, omega, p, residual=False)[1]
         crossings, switches = self.crossings(X, omega, p)
         if len(crossings) == 0:
             return Quadrature(cache["uniform"], cache["uniform_weights"], cache["uniform_basis"], crossings, switches)
@@ -381,10 +382,7 @@ class HarmonicBalance(OnKernel):
         b = np.append(crossings[1:], crossings[0] + 2 * np.pi)
         thetas, weights = [], []
         for lo, hi in zip(a, b):
-            q = gauss_nodes(self.samples - 1, hi - lo)
-            if q not in cache["gauss"]:
-                cache["gauss"][q] = np.polynomial.legendre.leggauss(q)
-            xi, wi = cache["gauss"][q]
+            xi, wi = cache["rules"].rule(gauss_nodes(self.samples - 1, hi - lo))
             half = 0.5 * (hi - lo)
             thetas.append(0.5 * (lo + hi) + half * xi)
             weights.append(half * wi)
@@ -393,9 +391,9 @@ class HarmonicBalance(OnKernel):
 
     # ------------------------------------------------------------------ residual and Jacobians
 
-    def _nodes(self, X, omega, p):
+    def _nodes(self, X, omega, p, quadrature: Quadrature | None = None):
         C, w = self.coefficients(X), omega / self.nu
-        q = self.quadrature(X, omega, p)
+        q = quadrature if quadrature is not None else self.quadrature(X, omega, p)
         E = q.basis
         ED = E @ self._cache["D"]
         states = np.hstack([E @ C, w * (ED @ C)])
@@ -423,11 +421,13 @@ class HarmonicBalance(OnKernel):
 
     def jacobian_columns(self, X, omega: float, p, parameters) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
         """R, dR/dX and dR/dlam for each lam in ``parameters`` (None: Omega, an int: that entry of p), one pass."""
-        C, w, quad, E, ED, states, tau, P = self._nodes(X, omega, p)
+        R, quad = self._in_c(X, omega, p, residual=True) if self.in_c else (None, None)  # both from one C call
+        C, w, quad, E, ED, states, tau, P = self._nodes(X, omega, p, quad)
         n = self.n_dof
         p = self._p(omega, p)
-        g = self.kernel.batch(BATCH_RHS, tau, states, p)[:, n:]
-        R = (w**2 * (self._cache["D2"] @ C) - P @ g).T.ravel()
+        if R is None:
+            g = self.kernel.batch(BATCH_RHS, tau, states, p)[:, n:]
+            R = (w**2 * (self._cache["D2"] @ C) - P @ g).T.ravel()
         J = self.kernel.batch(BATCH_JAC, tau, states, p)
         JX = -projected_jacobian(J[:, n:, :n], J[:, n:, n:], P, E, ED, w, quad.theta, quad.weights) \
             + w**2 * self._cache["KD2"]
@@ -530,10 +530,13 @@ class GaussRules:
         self._x, self._w = np.zeros(count, dtype=np.uint64), np.zeros(count, dtype=np.uint64)
         self.x_addresses, self.w_addresses = self._x.ctypes.data, self._w.ctypes.data
 
-    def add(self, nodes: int) -> None:
-        x, w = np.polynomial.legendre.leggauss(nodes)
-        self.rules[nodes] = (x, w)
-        self._x[nodes // 8 - 1], self._w[nodes // 8 - 1] = x.ctypes.data, w.ctypes.data
+    def rule(self, nodes: int) -> tuple[np.ndarray, np.ndarray]:
+        """Nodes and weights of the rule with ``nodes`` nodes (a multiple of 8), computed the first time."""
+        if nodes not in self.rules:
+            x, w = np.polynomial.legendre.leggauss(nodes)
+            self.rules[nodes] = (x, w)
+            self._x[nodes // 8 - 1], self._w[nodes // 8 - 1] = x.ctypes.data, w.ctypes.data
+        return self.rules[nodes]
 
 
 def projected_jacobian(gy, gv, P, E, ED, w: float, theta, weights) -> np.ndarray:

@@ -384,6 +384,15 @@ CASADI_SYMBOL_EXPORT int @P@_mg_segment(const casadi_real *p, const casadi_real 
     return 0;
 }
 
+/* The coefficients of the batch cores: what depends on the parameters (and on dp; NULL: none) alone. */
+static void mg_batch_coef(const casadi_real *p, const casadi_real *dp, casadi_real *cb, const casadi_real **arg,
+                          casadi_real **res, casadi_int *iw, casadi_real *w) {
+    casadi_real zero[NP];
+    for (int i = 0; i < NP; ++i) zero[i] = 0;
+    arg[0] = p; arg[1] = dp ? dp : zero; res[0] = cb;
+    @P@_batch_coef(arg, res, iw, w, 0);
+}
+
 /* Batch evaluation in model time t (harmonic balance): which = 0 rhs (M x NX), 1 jac_x (M x NX x NX,
  * each column-major), 2 directional derivative along (dt_j, dx_j, dp) (M x NX), 3 outputs (M x NOUT),
  * 4 switching functions (M x NSW), 5 their Jacobians (M x NSW x NX, each column-major); on the smooth
@@ -397,12 +406,8 @@ CASADI_SYMBOL_EXPORT int @P@_mg_batch(int which, long M, const casadi_real *t, c
     casadi_real w[SZ_W];
     long width = which == 0 || which == 2 || which == 7 ? NX : which == 1 || which == 6 ? NX * NX
                : which == 3 ? NOUT : which == 4 ? NSW : NSW * NX;
-    casadi_real cb[NCB_ALLOC], zero[NP];
-    if (which <= 2) {  /* what depends on the parameters (and dp) alone, once */
-        for (int i = 0; i < NP; ++i) zero[i] = 0;
-        arg[0] = p; arg[1] = which == 2 ? dp : zero; res[0] = cb;
-        @P@_batch_coef(arg, res, iw, w, 0);
-    }
+    casadi_real cb[NCB_ALLOC];
+    if (which <= 2) mg_batch_coef(p, which == 2 ? dp : 0, cb, arg, res, iw, w);  /* once, not per point */
     for (long j = 0; j < M; ++j) {
         res[0] = out + j * width;
         switch (which) {
@@ -472,11 +477,9 @@ CASADI_SYMBOL_EXPORT int @P@_mg_hb_residual(int H, casadi_real w, const casadi_r
     casadi_real *res[SZ_RES];
     casadi_int iw[SZ_IW];
     casadi_real wk[SZ_W];
-    casadi_real x[NX], f[NX], cb[NCB_ALLOC], zero[NP];
+    casadi_real x[NX], f[NX], cb[NCB_ALLOC];
     long n_cross = 0;
-    for (int i = 0; i < NP; ++i) zero[i] = 0;
-    arg[0] = p; arg[1] = zero; res[0] = cb;
-    @P@_batch_coef(arg, res, iw, wk, 0);
+    mg_batch_coef(p, 0, cb, arg, res, iw, wk);
     for (int i = 0; i < n; ++i) {
         DC[i * m] = 0;
         for (int k = 1; k <= H; ++k) {
