@@ -548,7 +548,7 @@ def projected_jacobian(gy, gv, P, E, ED, w: float, theta, weights) -> np.ndarray
     the harmonics 0..2H of d by the product-to-sum identities (exact at every node), so each block costs the
     4H + 1 projections of d instead of an m x M x m product.
     """
-    M, n = gy.shape[:2]
+    n = gy.shape[1]
     m = E.shape[1]
     H = (m - 1) // 2
     G = np.concatenate([gy, gv], axis=2)                       # (M, n, 2n)
