@@ -245,3 +245,36 @@ def test_torus_birth_of_the_forced_van_der_pol_oscillator(van_der_pol, method, d
     assert event.coordinates["x"]["amplitude"] == pytest.approx(np.sqrt(2), rel=eps**2 / 2)
     assert all(pt.stable == (abs(pt.omega - 1) < abs(event.omega - 1)) for pt in response.points
                if abs(pt.omega - event.omega) > 1e-3)
+
+
+def test_linearization_gives_the_tangent_determinant_and_solves_of_the_bordered_matrix():
+    """One factorisation with the previous tangent as the last row: everything the next step needs must equal
+    what the bordered matrix with the new tangent gives directly (NumPy's solve and determinant)."""
+    from modelgen.solvers.continuation import _Corrector
+
+    class Random:
+        def __init__(self, n, seed):
+            rng = np.random.default_rng(seed)
+            self.J, self.Jl = rng.standard_normal((n, n)), rng.standard_normal(n)
+
+        def jacobian(self, x, lam):
+            return np.zeros(len(x)), self.J, self.Jl
+
+    for seed, n in [(0, 3), (1, 40)]:
+        rng = np.random.default_rng(100 + seed)
+        corrector = _Corrector(Random(n, seed), Settings(-1, 1))
+        previous = rng.standard_normal(n + 1)
+        previous /= np.linalg.norm(previous)
+        linear = corrector.linearize(np.zeros(n + 1), previous)
+        A = np.hstack([corrector.problem.J, corrector.problem.Jl[:, None]])
+        t = linear.tangent
+        assert np.linalg.norm(A @ t) < 1e-12 and abs(np.linalg.norm(t) - 1) < 1e-14 and t @ previous > 0
+        M = np.vstack([A, t])
+        sign, logdet = np.linalg.slogdet(M)
+        assert linear.bordered[0] == sign and linear.bordered[1] == pytest.approx(logdet, rel=1e-12)
+        b = rng.standard_normal(n + 1)
+        assert np.allclose(linear.solve(b), np.linalg.solve(M, b), rtol=1e-10, atol=1e-12)
+        assert np.allclose(linear.solve(b, transposed=True), np.linalg.solve(M.T, b), rtol=1e-10, atol=1e-12)
+        kept = corrector.linearize(np.zeros(n + 1), previous, keep=True)
+        assert np.allclose(kept.tangent, previous, rtol=0, atol=1e-15)
+        assert np.allclose(kept.solve(b), np.linalg.solve(np.vstack([A, previous]), b), rtol=1e-10, atol=1e-12)

@@ -34,6 +34,7 @@ from threadpoolctl import threadpool_limits
 
 from .. import interrupt
 from ..errors import SolveError
+from ..numeric.lapack import LU
 from ..numeric.roots import illinois_update, secant
 
 
@@ -55,7 +56,7 @@ class Settings:
     max_steps: int = 5000
     newton_tol: float = 1e-10
     newton_max_iter: int = 10
-    chord_max_iter: int = 12     # quasi-Newton iterations from the inverse Jacobian of the last point
+    chord_max_iter: int = 12     # quasi-Newton iterations from the factored Jacobian of the last point
     target_iterations: int = 10  # corrector iterations per step the step size aims at
     lam_scale: float = 1.0
     locate_tol: float = 1e-10
@@ -111,11 +112,13 @@ class Event:
 @dataclass(frozen=True)
 class DriverState:
     """What the driver holds between two steps besides the last point: the point as it holds it (scaled lam),
-    the step it tries next and the curvature of the last step (the second-order predictor)."""
+    the step it tries next, the curvature of the last step (the second-order predictor) and the reference
+    of its linearisation."""
 
     u: np.ndarray
     ds: float
     curvature: np.ndarray | None
+    reference: np.ndarray | None = None  # the tangent the last point was linearised against (see Linearization)
 
 
 @dataclass(frozen=True)
@@ -134,6 +137,65 @@ class Branch:
 def default_step(lam_min: float, lam_max: float) -> float:
     """Largest arclength step: 0.03 (scaled units), or a hundredth of a narrower range for a smooth figure."""
     return min(0.03, (lam_max - lam_min) / 100)
+
+
+class Linearization:
+    """The bordered Jacobian M = [dR/du(u); t] at a point, factored once per point.
+
+    It is factored with the previous tangent t0 as its last row, which gives the tangent t at u by one solve
+    (M0 t_raw = e_n, t = +-t_raw / |t_raw|); the matrix with t as its last row, whose determinant marks branch
+    points and which the next step's corrector solves with, differs from M0 in its last row only, so its
+    determinant (det M = det M0 t . t_raw) and its solves (Sherman-Morrison) come from the same factors.
+    """
+
+    def __init__(self, factors: LU | None, previous: np.ndarray, keep: bool = False,
+                 tangent: np.ndarray | None = None, bordered: tuple[float, float] | None = None):
+        self.factors = factors
+        if factors is None:  # see singular()
+            self.tangent, self.bordered = tangent, bordered
+            return
+        n = factors.n
+        e_n = np.zeros(n)
+        e_n[-1] = 1.0
+        t_raw = factors.solve(e_n)
+        if keep:
+            tangent = previous / np.linalg.norm(previous)
+        elif np.all(np.isfinite(t_raw)) and np.linalg.norm(t_raw) > 0:
+            tangent = t_raw / np.linalg.norm(t_raw)
+            tangent = tangent if tangent @ previous >= 0 else -tangent
+        else:
+            tangent = previous / np.linalg.norm(previous)
+        self.tangent = tangent
+        self._t_raw, self._delta = t_raw, tangent - previous
+        self._scale = float(tangent @ t_raw)  # det M / det M0, and the Sherman-Morrison denominator
+        self._delta_transposed = None
+        self.bordered = (factors.sign * float(np.sign(self._scale)),
+                         factors.log_abs_det + float(np.log(abs(self._scale))) if self._scale != 0 else -np.inf)
+
+    @classmethod
+    def singular(cls, A: np.ndarray, previous: np.ndarray, keep: bool) -> "Linearization":
+        """No factors (M0 exactly singular: on a branch point the tangent is not unique, keep the direction)."""
+        M = np.vstack([A, previous])
+        rhs = np.zeros(len(previous))
+        rhs[-1] = 1.0
+        t = previous / np.linalg.norm(previous)
+        if not keep and np.all(np.isfinite(M)):
+            t_ls = np.linalg.lstsq(M, rhs, rcond=None)[0]
+            if np.all(np.isfinite(t_ls)) and np.linalg.norm(t_ls) > 0:
+                t = t_ls / np.linalg.norm(t_ls)
+                t = t if t @ previous >= 0 else -t
+        bordered = tuple(float(v) for v in np.linalg.slogdet(np.vstack([A, t]))) if np.all(np.isfinite(M)) \
+            else (0.0, -np.inf)
+        return cls(None, previous, keep, t, bordered)
+
+    def solve(self, b: np.ndarray, transposed: bool = False) -> np.ndarray:
+        """x with M x = b (M^T x = b if ``transposed``), M with the tangent at u as its last row."""
+        z = self.factors.solve(b, transposed)
+        if transposed:  # M^T = M0^T + delta e_n^T
+            if self._delta_transposed is None:
+                self._delta_transposed = self.factors.solve(self._delta, True)
+            return z - self._delta_transposed * ((self._t_raw @ b) / self._scale)
+        return z - self._t_raw * ((self._delta @ z) / self._scale)
 
 
 class _Corrector:
@@ -177,51 +239,26 @@ class _Corrector:
         R, Jx, Jl = self.problem.jacobian(x, lam)
         return R, np.hstack([Jx, (Jl * self.settings.lam_scale)[:, None]])
 
-    def bordered(self, u, t) -> tuple[float, float]:
-        """Sign and log|det| of [dR/du(u); t]: its sign changes at a branch point, not at a fold."""
+    def linearize(self, u, previous, keep: bool = False) -> "Linearization":
+        """The bordered Jacobian at u factored once: the tangent there (or ``previous`` kept, if ``keep``), the
+        determinant with that tangent as its last row, and the solves of the next step's corrector."""
         _, A = self.augmented(u)
-        sign, logdet = np.linalg.slogdet(np.vstack([A, t]))
-        return float(sign), float(logdet)
-
-    def tangent(self, u, previous):
-        _, A = self.augmented(u)
-        M = np.vstack([A, previous])
-        rhs = np.zeros(len(u))
-        rhs[-1] = 1.0
+        previous = np.asarray(previous, dtype=float)
         try:
-            t = np.linalg.solve(M, rhs)
-        except np.linalg.LinAlgError:  # exactly on a branch point: the tangent is not unique, keep the direction
-            t = np.linalg.lstsq(M, rhs, rcond=None)[0]
-            if not np.all(np.isfinite(t)) or np.linalg.norm(t) == 0:
-                t = np.array(previous, dtype=float)
-        t /= np.linalg.norm(t)
-        return t if t @ previous >= 0 else -t
+            return Linearization(LU(np.vstack([A, previous])), previous, keep)
+        except np.linalg.LinAlgError:  # exactly on a branch point, or not finite: no factors to reuse
+            return Linearization.singular(A, previous, keep)
 
-    def chord(self, u, t):
-        """The inverse of [dR/du(u); t], reused by the corrector from every predictor off u (None if singular).
-
-        An explicit inverse (one LAPACK call, then a matrix-vector product per iteration) rather than LU
-        factors: the chord iterations check the true residual, so its rounding does not matter, and it keeps
-        SciPy out of the import path of every command.
-        """
-        _, A = self.augmented(u)
-        M = np.vstack([A, t])
-        if not np.all(np.isfinite(M)):
-            return None
-        try:
-            return np.linalg.inv(M)
-        except np.linalg.LinAlgError:
-            return None
-
-    def correct(self, u_pred, t, chord=None):
-        """[R(u); t . (u - u_pred)] = 0 by Broyden's method from ``chord`` (one residual per iteration), or
-        by Newton if there is none or it does not contract; returns (u, iterations) or None."""
-        if chord is not None:
-            result = self._chord(u_pred, t, chord)
+    def correct(self, u_pred, t, linearization: "Linearization | None" = None):
+        """[R(u); t . (u - u_pred)] = 0 by Broyden's method from the ``linearization`` at the last point (one
+        residual per iteration), or by Newton if it has no factors or Broyden does not contract; returns
+        (u, iterations) or None."""
+        if linearization is not None and linearization.factors is not None:
+            result = self._broyden(u_pred, t, linearization)
             if result is not None:
                 return result
         result = self._newton(u_pred, t)
-        if result is not None and chord is not None:
+        if result is not None and linearization is not None:
             return result[0], result[1] + self.settings.chord_max_iter // 2  # a harder step than it looks
         return result
 
@@ -231,12 +268,27 @@ class _Corrector:
         R, _ = self.augmented(u)  # the Jacobian here serves the tangent next
         return bool(np.max(np.abs(R)) < 1e3 * self.settings.newton_tol * (1 + np.max(np.abs(u))))
 
-    def _chord(self, u_pred, t, inverse):
-        """Quasi-Newton from the inverse of the last point's bordered Jacobian: each iteration costs one
-        residual, and a rank-one (Broyden) update of a copy of the inverse by the step and the change of the
-        residual makes the rate superlinear instead of the chord's linear one."""
+    def _broyden(self, u_pred, t, linearization: "Linearization"):
+        """Quasi-Newton from the factors of the last point's bordered Jacobian: each iteration costs one residual
+        and two solves with the factors, and "good" Broyden updates of the inverse, kept as rank-one terms
+        B = B0 + sum a_i c_i^T, make the rate superlinear instead of the chord's linear one."""
         u = u_pred.copy()
-        B = inverse.copy()
+        solve = linearization.solve
+        a_terms: list[np.ndarray] = []
+        c_terms: list[np.ndarray] = []
+
+        def B(v):
+            y = solve(v)
+            for a, c in zip(a_terms, c_terms):
+                y += a * (c @ v)
+            return y
+
+        def B_transposed(v):
+            y = solve(v, transposed=True)
+            for a, c in zip(a_terms, c_terms):
+                y += c * (a @ v)
+            return y
+
         previous, F_old, du = np.inf, None, None
         for it in range(1, self.settings.chord_max_iter + 1):
             x, lam = self.split(u)
@@ -247,12 +299,14 @@ class _Corrector:
             if not np.all(np.isfinite(R)):
                 return None
             F = np.concatenate([R, [t @ (u - u_pred)]])
-            if F_old is not None:  # "good" Broyden on the inverse: B dF = du afterwards
-                BdF = B @ (F - F_old)
+            if F_old is not None:  # B dF = du afterwards
+                BdF = B(F - F_old)
                 denominator = float(du @ BdF)
                 if abs(denominator) > 1e-14 * np.linalg.norm(du) * np.linalg.norm(BdF):
-                    B += np.outer((du - BdF) / denominator, du @ B)
-            du = -(B @ F)
+                    c = B_transposed(du)
+                    a_terms.append((du - BdF) / denominator)
+                    c_terms.append(c)
+            du = -B(F)
             step = float(np.max(np.abs(du)))
             if it > 1 and step > 2 * previous:
                 return None  # diverging: Newton instead (Broyden's early steps need not shrink, so no stricter test)
@@ -328,12 +382,15 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
             raise SolveError("this branch cannot be resumed: it has no driver state, or its problem keeps "
                              "a state of its own along the branch")
         points, events = list(resume.points), list(resume.events)
-        u, t = resume.state.u, points[-1].tangent
+        u, reference = resume.state.u, resume.state.reference
+        linear = c.linearize(u, points[-1].tangent if reference is None else reference, keep=reference is None)
         ds, curvature = resume.state.ds, resume.state.curvature
     else:
-        points, events, (u, t), ds = [], [], _start(c, x0, lam0, settings, direction, start_tangent), settings.ds
-        points.append(_point(c, u, t, 0, monitor))
+        points, events, ds = [], [], settings.ds
+        u, reference, linear = _start(c, x0, lam0, settings, direction, start_tangent)
+        points.append(_point(c, u, linear, 0, monitor))
         curvature = None  # (t - t_previous) / ds_previous: a second-order predictor from the last step
+    t = linear.tangent
     left_start = any(abs(pt.lam - points[0].lam) >= settings.fold_window for pt in points)
     interrupt.keep()
     status, message = "max-steps", f"stopped after {settings.max_steps} steps"
@@ -343,13 +400,13 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
             status, message = "interrupted", f"{why} after {len(points)} points, at lam = {points[-1].lam:.8g}"
             break
         result = None
-        chord = c.chord(u, t)
         while ds >= settings.ds_min:
             predictor = u + ds * t if curvature is None else u + ds * t + 0.5 * ds**2 * curvature
-            result = c.correct(predictor, t, chord)
+            result = c.correct(predictor, t, linear)
             if result is not None:
                 u_new, iterations = result
-                t_new = c.tangent(u_new, t)
+                linear_new = c.linearize(u_new, t)
+                t_new = linear_new.tangent
                 # Branch jumping: Newton converged far from the predictor, or the branch turned sharply within
                 # one step (a fold stepped over onto the other side). Halve the step until neither happens.
                 if ds < 16 * settings.ds_min or (
@@ -363,8 +420,8 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
             status = "stalled"
             message = f"step size fell below {settings.ds_min:g} at lam = {lam_last:.8g} (Newton failed)"
             break
-        new_point = _point(c, u_new, t_new, iterations, monitor)
-        new_events = _events(c, points[-1], new_point, u, t, u_new, ds, len(points) - 1, monitor, chord, left_start)
+        new_point = _point(c, u_new, linear_new, iterations, monitor)
+        new_events = _events(c, points[-1], new_point, u, t, ds, len(points) - 1, monitor, linear, left_start)
         if start_tangent is not None and len(points) == 1:
             # a switched branch starts on the branch point itself, where the bordered determinant vanishes
             new_events = [e for e in new_events if e.kind != "branch-point"]
@@ -376,7 +433,7 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
             problem.accept(new_point.x, new_point.lam)
         step_length = float(np.linalg.norm(u_new - u))
         curvature = (t_new - t) / step_length if step_length > 0 else None
-        u, t = u_new, t_new
+        u, t, reference, linear = u_new, t_new, t, linear_new
         if progress is not None:
             progress(len(points), new_point.lam)
         ending = [e for e in new_events if e.kind in settings.stop_at]
@@ -391,21 +448,23 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
             break
         factor = np.clip(settings.target_iterations / max(iterations, 1), 0.5, 2.0)
         ds = float(np.clip(ds * factor, settings.ds_min, settings.ds_max))
-    return Branch(tuple(points), tuple(events), status, message, DriverState(u, ds, curvature))
+    return Branch(tuple(points), tuple(events), status, message, DriverState(u, ds, curvature, reference))
 
 
 def _start(c: _Corrector, x0, lam0: float, settings: Settings, direction: int, start_tangent) -> tuple:
-    """The first point (scaled) and its tangent: Newton at fixed lam0, or on the branch already."""
+    """The first point (scaled), the reference of its linearisation and the linearisation (with the tangent):
+    Newton at fixed lam0, or on the branch already."""
     if start_tangent is None:
         x, _ = c.newton_fixed_lam(np.asarray(x0, dtype=float), float(lam0))
         u = c.scaled(x, lam0)
         guess = np.zeros(len(u))
         guess[-1] = direction
-        return u, c.tangent(u, guess)
+        return u, guess, c.linearize(u, guess)
     u = c.scaled(np.asarray(x0, dtype=float), lam0)
     t = np.array(start_tangent, dtype=float)
     t[-1] /= settings.lam_scale
-    return u, t / np.linalg.norm(t)
+    t /= np.linalg.norm(t)
+    return u, None, c.linearize(u, t, keep=True)
 
 
 def _unique_kinds(events: list[Event]) -> list[Event]:
@@ -421,10 +480,10 @@ def _known_branch_point(event: Event, settings: Settings) -> Event:
     return event
 
 
-def _point(c: _Corrector, u, t, iterations, monitor) -> Point:
+def _point(c: _Corrector, u, linear: Linearization, iterations, monitor) -> Point:
     x, lam = c.split(u)
     multipliers = monitor(x, lam) if monitor is not None else None
-    return Point(x, lam, t, iterations, multipliers, c.bordered(u, t))
+    return Point(x, lam, linear.tangent, iterations, multipliers, linear.bordered)
 
 
 def _outside(multipliers: np.ndarray, kind: str) -> int:
@@ -452,7 +511,7 @@ def _test_value(point: Point, kind: str, reference: Point) -> float:
     return float(np.max(np.abs(candidates)) - 1)
 
 
-def _events(c, before: Point, after: Point, u, t, u_new, ds, index, monitor, chord=None,
+def _events(c, before: Point, after: Point, u, t, ds, index, monitor, linear=None,
             folds: bool = True) -> list[Event]:
     found = []
     kinds = []
@@ -465,12 +524,13 @@ def _events(c, before: Point, after: Point, u, t, u_new, ds, index, monitor, cho
             if _outside(before.multipliers, kind) != _outside(after.multipliers, kind):
                 kinds.append(kind)
     for kind in kinds:
-        located, ok = _locate(c, u, t, ds, kind, before, after, monitor, chord)
+        located, ok = _locate(c, u, t, ds, kind, before, after, monitor, linear)
         found.append(Event(kind, located, index, ok, (before.lam, after.lam)))
     return found
 
 
-def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor, chord=None) -> tuple[Point, bool]:
+def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor,
+            linear: Linearization | None = None) -> tuple[Point, bool]:
     """Illinois iteration on the arclength s in (0, ds) for the event's test function.
 
     It ends when the bracket or the trial's move is below ``locate_tol`` ds. Returns the located point (with
@@ -484,12 +544,12 @@ def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor,
     tol = c.settings.locate_tol * max(ds, 1e-12)
     for _ in range(60):
         s = secant(a, f_a, b, f_b)
-        result = c.correct(u + s * t, t, chord)
+        result = c.correct(u + s * t, t, linear)
         if result is None:
             return _with_multipliers(best, monitor), False
         u_s, iterations = result
         # a fold's test function is the tangent: the multipliers are needed at the located point only
-        best = _point(c, u_s, c.tangent(u_s, t), iterations, monitor if kind != "fold" else None)
+        best = _point(c, u_s, c.linearize(u_s, t), iterations, monitor if kind != "fold" else None)
         f_s = _test_value(best, kind, before)
         if abs(b - a) < tol or f_s == 0 or (s_previous is not None and abs(s - s_previous) < tol):
             break

@@ -349,8 +349,10 @@ class HarmonicBalance(OnKernel):
         functions); otherwise in NumPy, which is also the reference they are tested against."""
         return self.backend == "c" and (self.model.n_switches == 0 or self._cache["affine"])
 
-    def _in_c(self, X, omega: float, p, residual: bool) -> tuple[np.ndarray | None, Quadrature]:
-        """The kernel's harmonic-balance call: the residual (or None) and the quadrature it integrated with."""
+    def _in_c(self, X, omega: float, p, residual: bool,
+              quadrature: bool = True) -> tuple[np.ndarray | None, Quadrature | None]:
+        """The kernel's harmonic-balance call: the residual (or None) and the quadrature it integrated with (or
+        None: its basis at the nodes costs as much as the call)."""
         cache = self._cache
         if "capacity" not in cache:
             H, N = self.harmonics, self.samples
@@ -365,6 +367,8 @@ class HarmonicBalance(OnKernel):
         R, theta, weights, crossings, switches = self.kernel.hb_residual(
             self.harmonics, omega / self.nu, X, self._p(omega, p), cache["c_constants"][1], self.samples,
             self.samples - 1, cache["capacity"], residual)
+        if not quadrature:
+            return R, None
         if len(crossings) == 0:
             return R, Quadrature(cache["uniform"], cache["uniform_weights"], cache["uniform_basis"], crossings,
                                  switches)
@@ -403,7 +407,7 @@ class HarmonicBalance(OnKernel):
 
     def residual(self, X, omega: float, p) -> np.ndarray:
         if self.in_c:
-            return self._in_c(X, omega, p, residual=True)[0]
+            return self._in_c(X, omega, p, residual=True, quadrature=False)[0]
         C, w, _, _, _, states, tau, P = self._nodes(X, omega, p)
         n = self.n_dof
         g = self.kernel.batch(BATCH_RHS, tau, states, self._p(omega, p))[:, n:]

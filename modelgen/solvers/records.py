@@ -42,7 +42,8 @@ def branch_record(branch: Branch) -> dict[str, Any]:
         "status": branch.status, "message": branch.message,
         "state": None if state is None else {
             "u": _floats(state.u), "ds": float(state.ds),
-            "curvature": None if state.curvature is None else _floats(state.curvature)},
+            "curvature": None if state.curvature is None else _floats(state.curvature),
+            "reference": None if state.reference is None else _floats(state.reference)},
         "points": [point_record(p) for p in branch.points],
         "events": [{"kind": e.kind, "after_index": e.after_index, "located": e.located,
                     "bracket": None if e.bracket is None else [float(b) for b in e.bracket],
@@ -60,7 +61,9 @@ def branch_from_record(data: dict) -> Branch:
         state = data["state"]
         if state is not None:
             curvature = None if state["curvature"] is None else np.array(state["curvature"], dtype=float)
-            state = DriverState(np.array(state["u"], dtype=float), float(state["ds"]), curvature)
+            reference = state.get("reference")  # records of earlier versions have none
+            state = DriverState(np.array(state["u"], dtype=float), float(state["ds"]), curvature,
+                                None if reference is None else np.array(reference, dtype=float))
         branch = Branch(points, events, str(data["status"]), str(data["message"]), state)
     except (KeyError, TypeError, ValueError, IndexError) as exc:
         raise ModelgenError(f"not a continuation record ({type(exc).__name__}: {exc})") from None

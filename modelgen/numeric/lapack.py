@@ -1,0 +1,92 @@
+"""LU factors of small dense matrices, from the LAPACK that NumPy has loaded already.
+
+NumPy solves and inverts but keeps its LU factors to itself, and SciPy's ``lu_factor`` costs a 0.16 s import
+in every process. The continuation driver factors one bordered Jacobian per point and reuses it for the
+tangent, the determinant and every corrector iteration of the next step, so it calls ``dgetrf``/``dgetrs``
+of NumPy's own BLAS library (found by threadpoolctl) through ctypes. Where no such library or symbol is
+found, :class:`LU` falls back to NumPy's inverse and determinant, with the same interface and results to
+rounding.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+
+import numpy as np
+
+# (getrf, getrs, integer type): NumPy's wheels (scipy-openblas, 64-bit integers), a system ILP64 and LP64 LAPACK
+_SYMBOLS = (("scipy_dgetrf_64_", "scipy_dgetrs_64_", ctypes.c_int64), ("dgetrf_64_", "dgetrs_64_", ctypes.c_int64),
+            ("scipy_dgetrf_", "scipy_dgetrs_", ctypes.c_int32), ("dgetrf_", "dgetrs_", ctypes.c_int32))
+
+
+@functools.cache
+def _lapack():
+    """(getrf, getrs, integer ctype, integer dtype) of NumPy's BLAS library, or None."""
+    from threadpoolctl import threadpool_info
+
+    for library in threadpool_info():
+        if library.get("user_api") != "blas" or not library.get("filepath"):
+            continue
+        try:
+            handle = ctypes.CDLL(library["filepath"])
+        except OSError:
+            continue
+        for getrf_name, getrs_name, integer in _SYMBOLS:
+            getrf, getrs = getattr(handle, getrf_name, None), getattr(handle, getrs_name, None)
+            if getrf is None or getrs is None:
+                continue
+            getrf.argtypes, getrf.restype = [ctypes.c_void_p] * 6, None
+            getrs.argtypes, getrs.restype = [ctypes.c_void_p] * 9 + [ctypes.c_size_t], None
+            return getrf, getrs, integer, np.dtype(np.int64 if integer is ctypes.c_int64 else np.int32)
+    return None
+
+
+def available() -> bool:
+    """Whether LU factors come from LAPACK (else from NumPy's inverse)."""
+    return _lapack() is not None
+
+
+class LU:
+    """LU factors (partial pivoting) of a square matrix: solves with it or its transpose, sign and log|det|.
+
+    Raises ``numpy.linalg.LinAlgError`` if the matrix is exactly singular or not finite.
+    """
+
+    def __init__(self, matrix: np.ndarray):
+        # C order is the transpose in Fortran's eyes: LAPACK factors M^T, solves with M use its transpose
+        a = np.array(matrix, dtype=float, order="C")
+        n = a.shape[0]
+        if a.shape != (n, n) or not np.all(np.isfinite(a)):
+            raise np.linalg.LinAlgError("LU needs a finite square matrix")
+        self.n = n
+        lapack = _lapack()
+        if lapack is None:
+            self._inverse = np.linalg.inv(a)
+            self.sign, self.log_abs_det = (float(v) for v in np.linalg.slogdet(a))
+            return
+        getrf, self._getrs, integer, int_dtype = lapack
+        self._integer = integer
+        self._n, self._one, self._info = integer(n), integer(1), integer(0)
+        pivots = np.empty(n, dtype=int_dtype)
+        getrf(ctypes.byref(self._n), ctypes.byref(self._n), a.ctypes.data, ctypes.byref(self._n),
+              pivots.ctypes.data, ctypes.byref(self._info))
+        diagonal = np.diag(a)
+        if self._info.value != 0 or np.any(diagonal == 0):
+            raise np.linalg.LinAlgError("singular matrix")
+        self._factors, self._pivots, self._inverse = a, pivots, None
+        self._buffer = np.empty(n)
+        n_ref = ctypes.byref(self._n)  # the arguments of getrs, but for the transpose flag, made once
+        self._arguments = (n_ref, ctypes.byref(self._one), a.ctypes.data, n_ref, pivots.ctypes.data,
+                           self._buffer.ctypes.data, n_ref, ctypes.byref(self._info), 1)
+        swaps = int(np.count_nonzero(pivots != np.arange(1, n + 1)))
+        self.sign = float(np.prod(np.sign(diagonal))) * (-1.0) ** swaps
+        self.log_abs_det = float(np.sum(np.log(np.abs(diagonal))))
+
+    def solve(self, b: np.ndarray, transposed: bool = False) -> np.ndarray:
+        """x with M x = b (M^T x = b if ``transposed``)."""
+        if self._inverse is not None:
+            return (self._inverse.T if transposed else self._inverse) @ b
+        self._buffer[:] = b
+        self._getrs(b"N" if transposed else b"T", *self._arguments)
+        return self._buffer.copy()

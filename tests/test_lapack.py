@@ -1,0 +1,51 @@
+"""LU factors from NumPy's LAPACK (and the NumPy fallback) against NumPy's own solve and determinant."""
+
+import numpy as np
+import pytest
+
+from modelgen.numeric import lapack
+from modelgen.numeric.lapack import LU
+
+
+@pytest.fixture(params=["lapack", "numpy"])
+def backend(request, monkeypatch):
+    if request.param == "lapack":
+        if not lapack.available():
+            pytest.skip("no LAPACK symbols in NumPy's BLAS library here")
+    else:
+        monkeypatch.setattr(lapack, "_lapack", lambda: None)
+    return request.param
+
+
+@pytest.mark.parametrize("n", [1, 7, 107])
+def test_solves_with_the_matrix_and_its_transpose(backend, n):
+    rng = np.random.default_rng(n)
+    M = rng.standard_normal((n, n)) + n * np.eye(n) * rng.choice([-1, 1], n)
+    b = rng.standard_normal(n)
+    factors = LU(M)
+    assert np.allclose(M @ factors.solve(b), b, rtol=0, atol=1e-12 * n)
+    assert np.allclose(M.T @ factors.solve(b, transposed=True), b, rtol=0, atol=1e-12 * n)
+    sign, logdet = np.linalg.slogdet(M)
+    assert factors.sign == sign
+    assert factors.log_abs_det == pytest.approx(logdet, rel=1e-12)
+
+
+def test_determinant_of_a_permutation_is_its_parity(backend):
+    # the pivoting must enter the sign: an odd permutation of the identity has determinant -1
+    P = np.eye(5)[[1, 0, 2, 4, 3]]  # two transpositions: even
+    Q = np.eye(5)[[1, 2, 0, 4, 3]]  # a 3-cycle and a transposition: odd
+    assert (LU(P).sign, LU(Q).sign) == (1.0, -1.0)
+    assert LU(P).log_abs_det == pytest.approx(0, abs=1e-15)
+
+
+def test_solutions_are_new_arrays(backend):
+    factors = LU(np.diag([2.0, 4.0]))
+    first = factors.solve(np.array([2.0, 4.0]))
+    second = factors.solve(np.array([4.0, 8.0]))
+    assert first.tolist() == [1.0, 1.0] and second.tolist() == [2.0, 2.0]
+
+
+@pytest.mark.parametrize("matrix", [np.array([[1.0, 2.0], [2.0, 4.0]]), np.array([[np.nan, 0.0], [0.0, 1.0]])])
+def test_singular_or_non_finite_matrices_raise(backend, matrix):
+    with pytest.raises(np.linalg.LinAlgError):
+        LU(matrix)
