@@ -4,8 +4,8 @@ NumPy solves and inverts but keeps its LU factors to itself, and SciPy's ``lu_fa
 in every process. The continuation driver factors one bordered Jacobian per point and reuses it for the
 tangent, the determinant and every corrector iteration of the next step, so it calls ``dgetrf``/``dgetrs``
 of NumPy's own BLAS library (found by threadpoolctl) through ctypes. Where no such library or symbol is
-found, :class:`LU` falls back to NumPy's inverse and determinant, with the same interface and results to
-rounding.
+found, and for matrices small enough that the calls cost more than the arithmetic, :class:`LU` keeps NumPy's
+inverse and determinant instead, with the same interface and results to rounding.
 """
 
 from __future__ import annotations
@@ -47,6 +47,11 @@ def available() -> bool:
     return _lapack() is not None
 
 
+# below this size an explicit inverse (then a matrix-vector product per solve) beats the ctypes calls: measured
+# for one factorisation and 12 solves, 35 against 76 us at n = 8, even at n = 32-48, 0.59 against 0.19 ms at 107
+SMALL = 40
+
+
 class LU:
     """LU factors (partial pivoting) of a square matrix: solves with it or its transpose, sign and log|det|.
 
@@ -61,7 +66,7 @@ class LU:
             raise np.linalg.LinAlgError("LU needs a finite square matrix")
         self.n = n
         lapack = _lapack()
-        if lapack is None:
+        if lapack is None or n <= SMALL:
             self._inverse = np.linalg.inv(a)
             self.sign, self.log_abs_det = (float(v) for v in np.linalg.slogdet(a))
             return
@@ -82,6 +87,11 @@ class LU:
         swaps = int(np.count_nonzero(pivots != np.arange(1, n + 1)))
         self.sign = float(np.prod(np.sign(diagonal))) * (-1.0) ** swaps
         self.log_abs_det = float(np.sum(np.log(np.abs(diagonal))))
+
+    @property
+    def inverse(self) -> np.ndarray | None:
+        """The explicit inverse where it is kept (small matrices, no LAPACK), else None."""
+        return self._inverse
 
     def solve(self, b: np.ndarray, transposed: bool = False) -> np.ndarray:
         """x with M x = b (M^T x = b if ``transposed``)."""

@@ -169,11 +169,13 @@ class Linearization:
         self._t_raw, self._delta = t_raw, tangent - previous
         self._scale = float(tangent @ t_raw)  # det M / det M0, and the Sherman-Morrison denominator
         self._delta_transposed = None
+        inverse = factors.inverse  # small systems: the inverse of M itself, one product per solve
+        self._inverse = None if inverse is None else inverse - np.outer(t_raw, self._delta @ inverse) / self._scale
         self.bordered = (factors.sign * float(np.sign(self._scale)),
                          factors.log_abs_det + float(np.log(abs(self._scale))) if self._scale != 0 else -np.inf)
 
     @classmethod
-    def singular(cls, A: np.ndarray, previous: np.ndarray, keep: bool) -> "Linearization":
+    def singular(cls, A: np.ndarray, previous: np.ndarray, keep: bool) -> Linearization:
         """No factors (M0 exactly singular: on a branch point the tangent is not unique, keep the direction)."""
         M = np.vstack([A, previous])
         rhs = np.zeros(len(previous))
@@ -190,6 +192,8 @@ class Linearization:
 
     def solve(self, b: np.ndarray, transposed: bool = False) -> np.ndarray:
         """x with M x = b (M^T x = b if ``transposed``), M with the tangent at u as its last row."""
+        if self._inverse is not None:
+            return (self._inverse.T if transposed else self._inverse) @ b
         z = self.factors.solve(b, transposed)
         if transposed:  # M^T = M0^T + delta e_n^T
             if self._delta_transposed is None:
@@ -239,7 +243,7 @@ class _Corrector:
         R, Jx, Jl = self.problem.jacobian(x, lam)
         return R, np.hstack([Jx, (Jl * self.settings.lam_scale)[:, None]])
 
-    def linearize(self, u, previous, keep: bool = False) -> "Linearization":
+    def linearize(self, u, previous, keep: bool = False) -> Linearization:
         """The bordered Jacobian at u factored once: the tangent there (or ``previous`` kept, if ``keep``), the
         determinant with that tangent as its last row, and the solves of the next step's corrector."""
         _, A = self.augmented(u)
@@ -249,7 +253,7 @@ class _Corrector:
         except np.linalg.LinAlgError:  # exactly on a branch point, or not finite: no factors to reuse
             return Linearization.singular(A, previous, keep)
 
-    def correct(self, u_pred, t, linearization: "Linearization | None" = None):
+    def correct(self, u_pred, t, linearization: Linearization | None = None):
         """[R(u); t . (u - u_pred)] = 0 by Broyden's method from the ``linearization`` at the last point (one
         residual per iteration), or by Newton if it has no factors or Broyden does not contract; returns
         (u, iterations) or None."""
@@ -268,26 +272,18 @@ class _Corrector:
         R, _ = self.augmented(u)  # the Jacobian here serves the tangent next
         return bool(np.max(np.abs(R)) < 1e3 * self.settings.newton_tol * (1 + np.max(np.abs(u))))
 
-    def _broyden(self, u_pred, t, linearization: "Linearization"):
+    def _broyden(self, u_pred, t, linearization: Linearization):
         """Quasi-Newton from the factors of the last point's bordered Jacobian: each iteration costs one residual
         and two solves with the factors, and "good" Broyden updates of the inverse, kept as rank-one terms
         B = B0 + sum a_i c_i^T, make the rate superlinear instead of the chord's linear one."""
         u = u_pred.copy()
         solve = linearization.solve
-        a_terms: list[np.ndarray] = []
-        c_terms: list[np.ndarray] = []
+        a_terms = np.zeros((self.settings.chord_max_iter, len(u)))
+        c_terms = np.zeros_like(a_terms)
+        k = 0  # terms so far
 
         def B(v):
-            y = solve(v)
-            for a, c in zip(a_terms, c_terms):
-                y += a * (c @ v)
-            return y
-
-        def B_transposed(v):
-            y = solve(v, transposed=True)
-            for a, c in zip(a_terms, c_terms):
-                y += c * (a @ v)
-            return y
+            return solve(v) + a_terms[:k].T @ (c_terms[:k] @ v) if k else solve(v)
 
         previous, F_old, du = np.inf, None, None
         for it in range(1, self.settings.chord_max_iter + 1):
@@ -303,9 +299,9 @@ class _Corrector:
                 BdF = B(F - F_old)
                 denominator = float(du @ BdF)
                 if abs(denominator) > 1e-14 * np.linalg.norm(du) * np.linalg.norm(BdF):
-                    c = B_transposed(du)
-                    a_terms.append((du - BdF) / denominator)
-                    c_terms.append(c)
+                    c_terms[k] = solve(du, transposed=True) + c_terms[:k].T @ (a_terms[:k] @ du)  # B^T du
+                    a_terms[k] = (du - BdF) / denominator
+                    k += 1
             du = -B(F)
             step = float(np.max(np.abs(du)))
             if it > 1 and step > 2 * previous:
