@@ -25,6 +25,7 @@ located.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from functools import wraps
 from typing import Callable, Protocol
@@ -134,6 +135,14 @@ class Branch:
         return self.status in ("completed", "max-steps")
 
 
+def _norm(v: np.ndarray) -> float:
+    return math.sqrt(float(v @ v))  # np.linalg.norm's checks cost more than the sum for these vectors
+
+
+def _max_abs(v: np.ndarray) -> float:
+    return float(np.abs(v).max())
+
+
 def default_step(lam_min: float, lam_max: float) -> float:
     """Largest arclength step: 0.03 (scaled units), or a hundredth of a narrower range for a smooth figure."""
     return min(0.03, (lam_max - lam_min) / 100)
@@ -159,12 +168,12 @@ class Linearization:
         e_n[-1] = 1.0
         t_raw = factors.solve(e_n)
         if keep:
-            tangent = previous / np.linalg.norm(previous)
-        elif np.all(np.isfinite(t_raw)) and np.linalg.norm(t_raw) > 0:
-            tangent = t_raw / np.linalg.norm(t_raw)
+            tangent = previous / _norm(previous)
+        elif np.isfinite(t_raw).all() and _norm(t_raw) > 0:
+            tangent = t_raw / _norm(t_raw)
             tangent = tangent if tangent @ previous >= 0 else -tangent
         else:
-            tangent = previous / np.linalg.norm(previous)
+            tangent = previous / _norm(previous)
         self.tangent = tangent
         self._t_raw, self._delta = t_raw, tangent - previous
         self._scale = float(tangent @ t_raw)  # det M / det M0, and the Sherman-Morrison denominator
@@ -180,11 +189,11 @@ class Linearization:
         M = np.vstack([A, previous])
         rhs = np.zeros(len(previous))
         rhs[-1] = 1.0
-        t = previous / np.linalg.norm(previous)
+        t = previous / _norm(previous)
         if not keep and np.all(np.isfinite(M)):
             t_ls = np.linalg.lstsq(M, rhs, rcond=None)[0]
-            if np.all(np.isfinite(t_ls)) and np.linalg.norm(t_ls) > 0:
-                t = t_ls / np.linalg.norm(t_ls)
+            if np.all(np.isfinite(t_ls)) and _norm(t_ls) > 0:
+                t = t_ls / _norm(t_ls)
                 t = t if t @ previous >= 0 else -t
         bordered = tuple(float(v) for v in np.linalg.slogdet(np.vstack([A, t]))) if np.all(np.isfinite(M)) \
             else (0.0, -np.inf)
@@ -267,10 +276,10 @@ class _Corrector:
         return result
 
     def _converged(self, u, step: float) -> bool:
-        if step >= self.settings.newton_tol * (1 + np.max(np.abs(u))):
+        if step >= self.settings.newton_tol * (1 + _max_abs(u)):
             return False
         R, _ = self.augmented(u)  # the Jacobian here serves the tangent next
-        return bool(np.max(np.abs(R)) < 1e3 * self.settings.newton_tol * (1 + np.max(np.abs(u))))
+        return bool(_max_abs(R) < 1e3 * self.settings.newton_tol * (1 + _max_abs(u)))
 
     def _broyden(self, u_pred, t, linearization: Linearization):
         """Quasi-Newton from the factors of the last point's bordered Jacobian: each iteration costs one residual
@@ -292,18 +301,18 @@ class _Corrector:
                 R = self.problem.residual(x, lam)
             except SolveError:
                 return None
-            if not np.all(np.isfinite(R)):
+            if not np.isfinite(R).all():
                 return None
             F = np.concatenate([R, [t @ (u - u_pred)]])
             if F_old is not None:  # B dF = du afterwards
                 BdF = B(F - F_old)
                 denominator = float(du @ BdF)
-                if abs(denominator) > 1e-14 * np.linalg.norm(du) * np.linalg.norm(BdF):
+                if abs(denominator) > 1e-14 * _norm(du) * _norm(BdF):
                     c_terms[k] = solve(du, transposed=True) + c_terms[:k].T @ (a_terms[:k] @ du)  # B^T du
                     a_terms[k] = (du - BdF) / denominator
                     k += 1
             du = -B(F)
-            step = float(np.max(np.abs(du)))
+            step = _max_abs(du)
             if it > 1 and step > 2 * previous:
                 return None  # diverging: Newton instead (Broyden's early steps need not shrink, so no stricter test)
             u = u + du
@@ -321,14 +330,14 @@ class _Corrector:
                 R, A = self.augmented(u)
             except SolveError:
                 return None
-            if not np.all(np.isfinite(R)) or not np.all(np.isfinite(A)):
+            if not np.isfinite(R).all() or not np.isfinite(A).all():
                 return None
             F = np.concatenate([R, [t @ (u - u_pred)]])
             try:
                 du = np.linalg.solve(np.vstack([A, t]), -F)
             except np.linalg.LinAlgError:
                 return None
-            step = float(np.max(np.abs(du)))
+            step = _max_abs(du)
             if step > previous:
                 return None  # Newton that does not contract here will not: a shorter step instead
             u = u + du
@@ -406,7 +415,7 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
                 # Branch jumping: Newton converged far from the predictor, or the branch turned sharply within
                 # one step (a fold stepped over onto the other side). Halve the step until neither happens.
                 if ds < 16 * settings.ds_min or (
-                        np.linalg.norm(u_new - u - ds * t) <= settings.max_correction * ds
+                        _norm(u_new - u - ds * t) <= settings.max_correction * ds
                         and abs(float(np.dot(t, t_new))) >= settings.min_tangent_cos):
                     break
                 result = None
@@ -427,7 +436,7 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
         left_start = left_start or abs(new_point.lam - points[0].lam) >= settings.fold_window
         if hasattr(problem, "accept"):  # a problem with its own state along the branch (bordering vectors)
             problem.accept(new_point.x, new_point.lam)
-        step_length = float(np.linalg.norm(u_new - u))
+        step_length = _norm(u_new - u)
         curvature = (t_new - t) / step_length if step_length > 0 else None
         u, t, reference, linear = u_new, t_new, t, linear_new
         if progress is not None:
@@ -436,7 +445,7 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
         if ending:
             status, message = "completed", f"reached a {ending[0].kind} at lam = {ending[0].point.lam:.8g}"
             break
-        if settings.close_loops and len(points) > 10 and np.linalg.norm(u - c.scaled(points[0].x, points[0].lam)) < 0.5 * ds:
+        if settings.close_loops and len(points) > 10 and _norm(u - c.scaled(points[0].x, points[0].lam)) < 0.5 * ds:
             status, message = "completed", f"the branch closed on itself at lam = {new_point.lam:.8g}"
             break
         if not settings.lam_min <= new_point.lam <= settings.lam_max:

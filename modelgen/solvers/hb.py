@@ -632,13 +632,13 @@ def _sorted_roots(theta: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.
 
 
 def _affine_switches(kernel: Kernel) -> bool:
-    """Whether the switching functions are affine in the state (their Jacobian the same at random states)."""
+    """Whether the switching functions are affine in the state (their Jacobian the same at three generic states;
+    irrational multiples rather than random numbers: numpy.random costs every command a 9 ms import)."""
     n_sw = kernel.model.n_switches
     if n_sw == 0:
         return False
-    rng = np.random.default_rng(0)
     p = np.array(kernel.model.parameter_defaults, dtype=float)
-    states = rng.normal(size=(3, kernel.n)) * 3
+    states = 3 * np.sin(np.sqrt(2) * np.arange(1, 3 * kernel.n + 1)).reshape(3, kernel.n) + np.array([[0], [1], [-2]])
     G = kernel.batch(BATCH_SWITCH_JAC, np.zeros(3), states, p)
     return bool(np.allclose(G[1:], G[0], rtol=1e-13, atol=1e-13))
 
