@@ -108,6 +108,8 @@ def point_costs(model, harmonics: int = 10) -> dict[str, float]:
     """Cost of the pieces of one continuation point near the upper fold (1420 Hz), in ms."""
     from modelgen.analyses.hb import harmonic_balance, starting_guess
     from modelgen.analyses.shooting import shooting_for, shooting_start
+    from modelgen.numeric.lapack import LU
+    from modelgen.solvers.continuation import Linearization
     from modelgen.solvers.shooting import ShootingProblem
 
     omega = model.omega_from_hz(1420)
@@ -116,23 +118,29 @@ def point_costs(model, harmonics: int = 10) -> dict[str, float]:
     X = starting_guess(model, hb, omega, p)
     R, J, Jw = hb.jacobians(X, omega, p)
     M = np.vstack([np.hstack([J, Jw[:, None]]), np.ones(len(X) + 1)])
+    t0 = np.ones(len(M)) / np.sqrt(len(M))
+    linear = Linearization(LU(M), t0)
     hill = harmonic_balance(model, harmonics, stability="hill")
     shooting = shooting_for(model, 200, 1, 1)
     problem = ShootingProblem(shooting, p)
     x0 = shooting_start(model, omega, p, 200)
     Rs, Js, _ = problem.jacobian(x0, omega)
     Ms = np.vstack([np.hstack([Js, np.ones((len(x0), 1))]), np.ones(len(x0) + 1)])
+    ts = np.ones(len(Ms)) / np.sqrt(len(Ms))
+    linear_s = Linearization(LU(Ms), ts)
     with threadpool_limits(1, "blas"):
         return {
             "HB residual": timed(lambda: hb.residual(X, omega, p)),
             "HB Jacobian (with residual)": timed(lambda: hb.jacobians(X, omega, p)),
-            "HB bordered solve": timed(lambda: np.linalg.solve(M, np.ones(len(M)))),
+            "HB linearisation (factors, tangent, det)": timed(lambda: Linearization(LU(M), t0)),
+            "HB corrector solve (per iteration)": timed(lambda: linear.solve(t0)),
             "HB stability: monodromy": timed(lambda: hb.multipliers(X, omega, p)),
             "HB stability: Hill": timed(lambda: hill.multipliers(X, omega, p), repeats=3),
             "shooting residual": timed(lambda: problem.residual(x0 + 1e-12 * np.random.rand(len(x0)), omega)),
             "shooting Jacobian (with residual)": timed(lambda: problem.jacobian(x0 + 1e-12 * np.random.rand(len(x0)),
                                                                                 omega)),
-            "shooting bordered solve": timed(lambda: np.linalg.solve(Ms, np.ones(len(Ms)))),
+            "shooting linearisation (factors, tangent, det)": timed(lambda: Linearization(LU(Ms), ts)),
+            "shooting corrector solve (per iteration)": timed(lambda: linear_s.solve(ts)),
             "shooting stability: eig of monodromy": timed(lambda: np.linalg.eigvals(problem.monodromy(x0, omega))),
         }
 
@@ -143,7 +151,7 @@ def print_point_costs() -> None:
     costs = point_costs(load_model("double-mesh-helical"))
     print("\ncost of the pieces of one continuation point at 1420 Hz (H = 10, 200 RK4 steps), best of 5 rounds")
     for name, seconds in costs.items():
-        print(f"  {name:<40} {seconds * 1e3:8.3f} ms")
+        print(f"  {name:<48} {seconds * 1e3:8.3f} ms")
 
 
 def scaling() -> None:

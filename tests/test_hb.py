@@ -296,6 +296,21 @@ def test_seed_fold_error_falls_with_the_harmonics(seed_band):
     assert errors[2] < 2e-7, errors
 
 
+def test_the_continuation_lands_on_the_same_folds_with_lapack_factors_and_with_numpys_inverse(seed_band,
+                                                                                               monkeypatch):
+    """The driver's linear algebra in two implementations (LU factors through ctypes, NumPy's inverse): the
+    branch is the same to the corrector's tolerance, so the folds agree far below their 0.01 %."""
+    from modelgen.numeric import lapack
+
+    model, lo, hi, _ = seed_band
+    if not lapack.available():
+        pytest.skip("no LAPACK symbols in NumPy's BLAS library here")
+    factored = sorted(e.f_hz for e in frequency_response(model, lo, hi, stability=False).folds)
+    monkeypatch.setattr(lapack, "_lapack", lambda: None)
+    inverted = sorted(e.f_hz for e in frequency_response(model, lo, hi, stability=False).folds)
+    assert len(factored) == 2 and np.allclose(factored, inverted, rtol=1e-9, atol=0)
+
+
 @pytest.mark.heavy
 def test_quadrature_nodes_do_not_change_the_answer(seed_band):
     """Beyond the integrand's bandwidth N only sets the rounding: the folds at N = 42 and N = 160 agree."""
