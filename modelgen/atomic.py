@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
 from pathlib import Path
 from typing import IO, Iterator
 
@@ -17,6 +16,8 @@ def atomic_file(target: str | Path, mode: str = "wb", **kwargs) -> Iterator[IO]:
     as it was. The new file gets ordinary permissions (mkstemp would leave it 0600).
     """
     target = Path(target)
+    import tempfile  # here, not at import: it imports random, which a run that writes no file does not need
+
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.")
     try:
         with os.fdopen(fd, mode, **kwargs) as handle:
