@@ -42,7 +42,7 @@ Unknown layout: X = vec(C), coordinate-major.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -349,10 +349,10 @@ class HarmonicBalance(OnKernel):
         functions); otherwise in NumPy, which is also the reference they are tested against."""
         return self.backend == "c" and (self.model.n_switches == 0 or self._cache["affine"])
 
-    def _in_c(self, X, omega: float, p, residual: bool,
-              quadrature: bool = True) -> tuple[np.ndarray | None, Quadrature | None]:
+    def _in_c(self, X, omega: float, p, residual: bool, quadrature: bool = True,
+              degree: int | None = None) -> tuple[np.ndarray | None, Quadrature | None]:
         """The kernel's harmonic-balance call: the residual (or None) and the quadrature it integrated with (or
-        None: its basis at the nodes costs as much as the call)."""
+        None: its basis at the nodes costs as much as the call), its basis of ``degree`` (default H)."""
         cache = self._cache
         if "capacity" not in cache:
             H, N = self.harmonics, self.samples
@@ -369,10 +369,13 @@ class HarmonicBalance(OnKernel):
             self.samples - 1, cache["capacity"], residual)
         if not quadrature:
             return R, None
+        degree = self.harmonics if degree is None else degree
         if len(crossings) == 0:
-            return R, Quadrature(cache["uniform"], cache["uniform_weights"], cache["uniform_basis"], crossings,
-                                 switches)
-        return R, Quadrature(theta, weights, basis(self.harmonics, theta), crossings, switches)
+            key = "uniform_basis" if degree == self.harmonics else ("uniform_basis", degree)
+            if key not in cache:
+                cache[key] = basis(degree, cache["uniform"])
+            return R, Quadrature(cache["uniform"], cache["uniform_weights"], cache[key], crossings, switches)
+        return R, Quadrature(theta, weights, basis(degree, theta), crossings, switches)
 
     def quadrature(self, X, omega: float, p) -> Quadrature:
         """The uniform N-point rule on a smooth orbit; Gauss nodes on each piece between crossings otherwise."""
@@ -425,7 +428,14 @@ class HarmonicBalance(OnKernel):
 
     def jacobian_columns(self, X, omega: float, p, parameters) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
         """R, dR/dX and dR/dlam for each lam in ``parameters`` (None: Omega, an int: that entry of p), one pass."""
-        R, quad = self._in_c(X, omega, p, residual=True) if self.in_c else (None, None)  # both from one C call
+        m = 2 * self.harmonics + 1
+        if self.in_c:  # the residual and the quadrature from one C call, with the basis to 2H the projection needs
+            R, quad = self._in_c(X, omega, p, residual=True, degree=2 * self.harmonics)
+        else:
+            R, quad = None, self.quadrature(X, omega, p)
+            quad = replace(quad, basis=basis(2 * self.harmonics, quad.theta))
+        E2 = quad.basis
+        quad = replace(quad, basis=np.ascontiguousarray(E2[:, :m]))  # the first 2H + 1 columns are the basis to H
         C, w, quad, E, ED, states, tau, P = self._nodes(X, omega, p, quad)
         n = self.n_dof
         p = self._p(omega, p)
@@ -433,7 +443,7 @@ class HarmonicBalance(OnKernel):
             g = self.kernel.batch(BATCH_RHS, tau, states, p)[:, n:]
             R = (w**2 * (self._cache["D2"] @ C) - P @ g).T.ravel()
         J = self.kernel.batch(BATCH_JAC, tau, states, p)
-        JX = -projected_jacobian(J[:, n:, :n], J[:, n:, n:], P, E, ED, w, quad.theta, quad.weights) \
+        JX = -projected_jacobian(J[:, n:, :n], J[:, n:, n:], P, E, ED, w, quad.theta, quad.weights, E2) \
             + w**2 * self._cache["KD2"]
         columns = []
         for parameter in parameters:
@@ -543,11 +553,11 @@ class GaussRules:
         return self.rules[nodes]
 
 
-def projected_jacobian(gy, gv, P, E, ED, w: float, theta, weights) -> np.ndarray:
+def projected_jacobian(gy, gv, P, E, ED, w: float, theta, weights, E2: np.ndarray | None = None) -> np.ndarray:
     """sum_j P_kj (gy_j,iq E_jl + w gv_j,iq (E D)_jl) as the (n m, n m) matrix with rows (i, k), columns (q, l).
 
     gy, gv: the sample Jacobians (M, n, n) at the quadrature nodes theta (weights), P the projection and E, E D
-    the basis there. Entries that are the same at every node (the linear part of the model) are projected at
+    the basis there (E2, if given, the basis to 2H there). Entries that are the same at every node (the linear part of the model) are projected at
     once (G kron P E). For an entry d(theta) that varies along the orbit, sum_j w_j d_j e_k e_l follows from
     the harmonics 0..2H of d by the product-to-sum identities (exact at every node), so each block costs the
     4H + 1 projections of d instead of an m x M x m product.
@@ -566,7 +576,8 @@ def projected_jacobian(gy, gv, P, E, ED, w: float, theta, weights) -> np.ndarray
         out = out.reshape(n, m, n, m)
         delta = (G[:, rows, cols] - G0[rows, cols]).T                               # (V, M)
         harmonics = np.zeros((len(rows), 4 * H + 2))                                # the last one stays 0
-        harmonics[:, :-1] = (delta * weights) @ basis(2 * H, theta)                 # (V, 4H + 1)
+        E2 = basis(2 * H, theta) if E2 is None else E2
+        harmonics[:, :-1] = (delta * weights) @ E2                                  # (V, 4H + 1)
         first, second, sign = _product_to_sum(H)
         S = 0.5 * (harmonics[:, first] + sign * harmonics[:, second])               # (V, m, m): sum w d e_k e_l
         S[:, 0] /= 2 * np.pi
