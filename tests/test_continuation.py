@@ -274,7 +274,6 @@ def test_linearization_gives_the_tangent_determinant_and_solves_of_the_bordered_
         assert linear.bordered[0] == sign and linear.bordered[1] == pytest.approx(logdet, rel=1e-12)
         b = rng.standard_normal(n + 1)
         assert np.allclose(linear.solve(b), np.linalg.solve(M, b), rtol=1e-10, atol=1e-12)
-        assert np.allclose(linear.solve(b, transposed=True), np.linalg.solve(M.T, b), rtol=1e-10, atol=1e-12)
         kept = corrector.linearize(np.zeros(n + 1), previous, keep=True)
         assert np.allclose(kept.tangent, previous, rtol=0, atol=1e-15)
         assert np.allclose(kept.solve(b), np.linalg.solve(np.vstack([A, previous]), b), rtol=1e-10, atol=1e-12)

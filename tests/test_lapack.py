@@ -18,13 +18,12 @@ def backend(request, monkeypatch):
 
 
 @pytest.mark.parametrize("n", [1, 7, 107])
-def test_solves_with_the_matrix_and_its_transpose(backend, n):
+def test_solves_and_determinant(backend, n):
     rng = np.random.default_rng(n)
     M = rng.standard_normal((n, n)) + n * np.eye(n) * rng.choice([-1, 1], n)
     b = rng.standard_normal(n)
     factors = LU(M)
     assert np.allclose(M @ factors.solve(b), b, rtol=0, atol=1e-12 * n)
-    assert np.allclose(M.T @ factors.solve(b, transposed=True), b, rtol=0, atol=1e-12 * n)
     sign, logdet = np.linalg.slogdet(M)
     assert factors.sign == sign
     assert factors.log_abs_det == pytest.approx(logdet, rel=1e-12)

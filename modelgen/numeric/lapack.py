@@ -53,13 +53,13 @@ SMALL = 40
 
 
 class LU:
-    """LU factors (partial pivoting) of a square matrix: solves with it or its transpose, sign and log|det|.
+    """LU factors (partial pivoting) of a square matrix: solves with it, sign and log|det|.
 
     Raises ``numpy.linalg.LinAlgError`` if the matrix is exactly singular or not finite.
     """
 
     def __init__(self, matrix: np.ndarray):
-        # C order is the transpose in Fortran's eyes: LAPACK factors M^T, solves with M use its transpose
+        # C order is the transpose in Fortran's eyes: LAPACK factors M^T, and solves with M as with its transpose
         a = np.array(matrix, dtype=float, order="C")
         n = a.shape[0]
         if a.shape != (n, n) or not np.all(np.isfinite(a)):
@@ -81,7 +81,7 @@ class LU:
             raise np.linalg.LinAlgError("singular matrix")
         self._factors, self._pivots, self._inverse = a, pivots, None
         self._buffer = np.empty(n)
-        n_ref = ctypes.byref(self._n)  # the arguments of getrs, but for the transpose flag, made once
+        n_ref = ctypes.byref(self._n)  # the arguments of getrs but for its first, made once
         self._arguments = (n_ref, ctypes.byref(self._one), a.ctypes.data, n_ref, pivots.ctypes.data,
                            self._buffer.ctypes.data, n_ref, ctypes.byref(self._info), 1)
         swaps = int(np.count_nonzero(pivots != np.arange(1, n + 1)))
@@ -93,10 +93,10 @@ class LU:
         """The explicit inverse where it is kept (small matrices, no LAPACK), else None."""
         return self._inverse
 
-    def solve(self, b: np.ndarray, transposed: bool = False) -> np.ndarray:
-        """x with M x = b (M^T x = b if ``transposed``)."""
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """x with M x = b."""
         if self._inverse is not None:
-            return (self._inverse.T if transposed else self._inverse) @ b
+            return self._inverse @ b
         self._buffer[:] = b
-        self._getrs(b"N" if transposed else b"T", *self._arguments)
+        self._getrs(b"T", *self._arguments)  # the transpose of the factored M^T
         return self._buffer.copy()

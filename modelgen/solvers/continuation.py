@@ -177,7 +177,6 @@ class Linearization:
         self.tangent = tangent
         self._t_raw, self._delta = t_raw, tangent - previous
         self._scale = float(tangent @ t_raw)  # det M / det M0, and the Sherman-Morrison denominator
-        self._delta_transposed = None
         inverse = factors.inverse  # small systems: the inverse of M itself, one product per solve
         self._inverse = None if inverse is None else inverse - np.outer(t_raw, self._delta @ inverse) / self._scale
         self.bordered = (factors.sign * float(np.sign(self._scale)),
@@ -199,15 +198,11 @@ class Linearization:
             else (0.0, -np.inf)
         return cls(None, previous, keep, t, bordered)
 
-    def solve(self, b: np.ndarray, transposed: bool = False) -> np.ndarray:
-        """x with M x = b (M^T x = b if ``transposed``), M with the tangent at u as its last row."""
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """x with M x = b, M with the tangent at u as its last row."""
         if self._inverse is not None:
-            return (self._inverse.T if transposed else self._inverse) @ b
-        z = self.factors.solve(b, transposed)
-        if transposed:  # M^T = M0^T + delta e_n^T
-            if self._delta_transposed is None:
-                self._delta_transposed = self.factors.solve(self._delta, True)
-            return z - self._delta_transposed * ((self._t_raw @ b) / self._scale)
+            return self._inverse @ b
+        z = self.factors.solve(b)
         return z - self._t_raw * ((self._delta @ z) / self._scale)
 
 
@@ -282,19 +277,15 @@ class _Corrector:
         return bool(_max_abs(R) < 1e3 * self.settings.newton_tol * (1 + _max_abs(u)))
 
     def _broyden(self, u_pred, t, linearization: Linearization):
-        """Quasi-Newton from the factors of the last point's bordered Jacobian: each iteration costs one residual
-        and two solves with the factors, and "good" Broyden updates of the inverse, kept as rank-one terms
-        B = B0 + sum a_i c_i^T, make the rate superlinear instead of the chord's linear one."""
+        """Quasi-Newton from the factors of the last point's bordered Jacobian: "good" Broyden updates make the
+        rate superlinear instead of the chord's linear one. With full steps the updated inverse is a product of
+        rank-one factors of the steps themselves (C. T. Kelley, Iterative Methods for Linear and Nonlinear
+        Equations, SIAM 1995, sec. 7.3), so an iteration costs one residual, one solve with the factors and a
+        dot product per earlier step."""
         u = u_pred.copy()
-        solve = linearization.solve
-        a_terms = np.zeros((self.settings.chord_max_iter, len(u)))
-        c_terms = np.zeros_like(a_terms)
-        k = 0  # terms so far
-
-        def B(v):
-            return solve(v) + a_terms[:k].T @ (c_terms[:k] @ v) if k else solve(v)
-
-        previous, F_old, du = np.inf, None, None
+        steps = np.zeros((self.settings.chord_max_iter + 1, len(u)))  # s_0, s_1, ...
+        squares = np.zeros(self.settings.chord_max_iter + 1)          # |s_j|^2
+        previous = np.inf
         for it in range(1, self.settings.chord_max_iter + 1):
             x, lam = self.split(u)
             try:
@@ -304,21 +295,25 @@ class _Corrector:
             if not np.isfinite(R).all():
                 return None
             F = np.concatenate([R, [t @ (u - u_pred)]])
-            if F_old is not None:  # B dF = du afterwards
-                BdF = B(F - F_old)
-                denominator = float(du @ BdF)
-                if abs(denominator) > 1e-14 * _norm(du) * _norm(BdF):
-                    c_terms[k] = solve(du, transposed=True) + c_terms[:k].T @ (a_terms[:k] @ du)  # B^T du
-                    a_terms[k] = (du - BdF) / denominator
-                    k += 1
-            du = -B(F)
+            du = -linearization.solve(F)  # the chord step, then the updates of the steps so far
+            n = it - 1
+            if n:
+                for j in range(n - 1):
+                    du += steps[j + 1] * ((steps[j] @ du) / squares[j])
+                denominator = 1 - (steps[n - 1] @ du) / squares[n - 1]
+                if abs(denominator) < 1e-12:
+                    return None  # the update is singular: Newton instead
+                du /= denominator
             step = _max_abs(du)
             if it > 1 and step > 2 * previous:
                 return None  # diverging: Newton instead (Broyden's early steps need not shrink, so no stricter test)
+            steps[n], squares[n] = du, float(du @ du)
+            if squares[n] == 0:
+                return u, it
             u = u + du
             if self._converged(u, step):
                 return u, it
-            previous, F_old = step, F
+            previous = step
         return None
 
     def _newton(self, u_pred, t):
