@@ -108,7 +108,7 @@ def point_costs(model, harmonics: int = 10) -> dict[str, float]:
     """Cost of the pieces of one continuation point near the upper fold (1420 Hz), in ms."""
     from modelgen.analyses.hb import harmonic_balance, starting_guess
     from modelgen.analyses.shooting import shooting_for, shooting_start
-    from modelgen.numeric.lapack import LU
+    from modelgen.solvers.lapack import LU
     from modelgen.solvers.continuation import Linearization
     from modelgen.solvers.shooting import ShootingProblem
 

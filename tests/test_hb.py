@@ -300,7 +300,7 @@ def test_the_continuation_lands_on_the_same_folds_with_lapack_factors_and_with_n
                                                                                                monkeypatch):
     """The driver's linear algebra in two implementations (LU factors through ctypes, NumPy's inverse): the
     branch is the same to the corrector's tolerance, so the folds agree far below their 0.01 %."""
-    from modelgen.numeric import lapack
+    from modelgen.solvers import lapack
 
     model, lo, hi, _ = seed_band
     if not lapack.available():

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from modelgen.numeric import lapack
-from modelgen.numeric.lapack import LU
+from modelgen.solvers import lapack
+from modelgen.solvers.lapack import LU
 
 
 @pytest.fixture(params=["lapack", "numpy"])

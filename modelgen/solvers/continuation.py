@@ -35,7 +35,7 @@ from threadpoolctl import threadpool_limits
 
 from .. import interrupt
 from ..errors import SolveError
-from ..numeric.lapack import LU
+from .lapack import LU
 from ..numeric.roots import illinois_update, secant
 
 
