@@ -257,13 +257,13 @@ class _Corrector:
         except np.linalg.LinAlgError:  # exactly on a branch point, or not finite: no factors to reuse
             return Linearization.singular(A, previous, keep)
 
-    def correct(self, u_pred, t, linearization: Linearization | None = None):
+    def correct(self, u_pred, t, linearization: Linearization | None = None, newton: bool = True):
         """[R(u); t . (u - u_pred)] = 0 by Broyden's method from the ``linearization`` at the last point (one
-        residual per iteration), or by Newton if it has no factors or Broyden does not contract; returns
-        (u, iterations) or None."""
+        residual per iteration), or by Newton if it has no factors or (``newton``) Broyden does not contract;
+        returns (u, iterations) or None."""
         if linearization is not None and linearization.factors is not None:
             result = self._broyden(u_pred, t, linearization)
-            if result is not None:
+            if result is not None or not newton:
                 return result
         result = self._newton(u_pred, t)
         if result is not None and linearization is not None:
@@ -399,10 +399,13 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
         if why:
             status, message = "interrupted", f"{why} after {len(points)} points, at lam = {points[-1].lam:.8g}"
             break
-        result = None
+        result, first = None, True
         while ds >= settings.ds_min:
             predictor = u + ds * t if curvature is None else u + ds * t + 0.5 * ds**2 * curvature
-            result = c.correct(predictor, t, linear)
+            # where Broyden fails on the full step, Newton from the same predictor mostly fails too (a fold
+            # overshot), at a Jacobian an iteration: it is the fallback of the shortened steps only
+            result = c.correct(predictor, t, linear, newton=not first)
+            first = False
             if result is not None:
                 u_new, iterations = result
                 linear_new = c.linearize(u_new, t)
