@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 from dataclasses import asdict
 import os
@@ -943,5 +944,15 @@ def main(argv: list[str] | None = None) -> int:
         return 3
 
 
+def run() -> None:
+    """The ``modelgen`` command: :func:`main` as the whole of a process."""
+    code = main()
+    # Objects in the permanent generation are not traversed by the collections at interpreter exit, which took
+    # 15 of the 22 ms a command spent exiting (their memory goes with the process, their finalisers are not
+    # needed: files are closed and temporary directories removed before main returns)
+    gc.freeze()
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    run()
