@@ -9,12 +9,13 @@ from modelgen.solvers.lapack import LU
 
 @pytest.fixture(params=["lapack", "numpy"])
 def backend(request, monkeypatch):
+    """The routines LU is given: LAPACK's at every size, or none (NumPy's inverse, LAPACK hidden)."""
     if request.param == "lapack":
         if not lapack.available():
             pytest.skip("no LAPACK symbols in NumPy's BLAS library here")
-    else:
-        monkeypatch.setattr(lapack, "_lapack", lambda: None)
-    return request.param
+        return lapack._lapack()
+    monkeypatch.setattr(lapack, "_lapack", lambda: None)
+    return None
 
 
 @pytest.mark.parametrize("n", [1, 7, 107])
@@ -22,7 +23,7 @@ def test_solves_and_determinant(backend, n):
     rng = np.random.default_rng(n)
     M = rng.standard_normal((n, n)) + n * np.eye(n) * rng.choice([-1, 1], n)
     b = rng.standard_normal(n)
-    factors = LU(M)
+    factors = LU(M, backend)
     assert np.allclose(M @ factors.solve(b), b, rtol=0, atol=1e-12 * n)
     sign, logdet = np.linalg.slogdet(M)
     assert factors.sign == sign
@@ -33,12 +34,12 @@ def test_determinant_of_a_permutation_is_its_parity(backend):
     # the pivoting must enter the sign: an odd permutation of the identity has determinant -1
     P = np.eye(5)[[1, 0, 2, 4, 3]]  # two transpositions: even
     Q = np.eye(5)[[1, 2, 0, 4, 3]]  # a 3-cycle and a transposition: odd
-    assert (LU(P).sign, LU(Q).sign) == (1.0, -1.0)
-    assert LU(P).log_abs_det == pytest.approx(0, abs=1e-15)
+    assert (LU(P, backend).sign, LU(Q, backend).sign) == (1.0, -1.0)
+    assert LU(P, backend).log_abs_det == pytest.approx(0, abs=1e-15)
 
 
 def test_solutions_are_new_arrays(backend):
-    factors = LU(np.diag([2.0, 4.0]))
+    factors = LU(np.diag([2.0, 4.0]), backend)
     first = factors.solve(np.array([2.0, 4.0]))
     second = factors.solve(np.array([4.0, 8.0]))
     assert first.tolist() == [1.0, 1.0] and second.tolist() == [2.0, 2.0]
@@ -47,4 +48,4 @@ def test_solutions_are_new_arrays(backend):
 @pytest.mark.parametrize("matrix", [np.array([[1.0, 2.0], [2.0, 4.0]]), np.array([[np.nan, 0.0], [0.0, 1.0]])])
 def test_singular_or_non_finite_matrices_raise(backend, matrix):
     with pytest.raises(np.linalg.LinAlgError):
-        LU(matrix)
+        LU(matrix, backend)

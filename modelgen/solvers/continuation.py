@@ -280,7 +280,7 @@ class _Corrector:
         """Quasi-Newton from the factors of the last point's bordered Jacobian: "good" Broyden updates make the
         rate superlinear instead of the chord's linear one. With full steps the updated inverse is a product of
         rank-one factors of the steps themselves (C. T. Kelley, Iterative Methods for Linear and Nonlinear
-        Equations, SIAM 1995, sec. 7.3), so an iteration costs one residual, one solve with the factors and a
+        Equations, SIAM 1995, ch. 7), so an iteration costs one residual, one solve with the factors and a
         dot product per earlier step."""
         u = u_pred.copy()
         steps = np.zeros((self.settings.chord_max_iter + 1, len(u)))  # s_0, s_1, ...
@@ -307,9 +307,7 @@ class _Corrector:
             step = _max_abs(du)
             if it > 1 and step > 2 * previous:
                 return None  # diverging: Newton instead (Broyden's early steps need not shrink, so no stricter test)
-            steps[n], squares[n] = du, float(du @ du)
-            if squares[n] == 0:
-                return u, it
+            steps[n], squares[n] = du, float(du @ du)  # zero only if F is: converged below
             u = u + du
             if self._converged(u, step):
                 return u, it

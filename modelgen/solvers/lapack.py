@@ -15,9 +15,11 @@ import functools
 
 import numpy as np
 
-# (getrf, getrs, integer type): NumPy's wheels (scipy-openblas, 64-bit integers), a system ILP64 and LP64 LAPACK
+# (getrf, getrs, integer type), names that say their integer width: NumPy's wheels (scipy-openblas with 64-bit
+# integers, or 32-bit), an ILP64 LAPACK with the usual suffix. A plain dgetrf_ may take either width (a wrong
+# guess would crash, not fail), so such a library gets the NumPy fallback.
 _SYMBOLS = (("scipy_dgetrf_64_", "scipy_dgetrs_64_", ctypes.c_int64), ("dgetrf_64_", "dgetrs_64_", ctypes.c_int64),
-            ("scipy_dgetrf_", "scipy_dgetrs_", ctypes.c_int32), ("dgetrf_", "dgetrs_", ctypes.c_int32))
+            ("scipy_dgetrf_", "scipy_dgetrs_", ctypes.c_int32))
 
 
 @functools.cache
@@ -38,8 +40,22 @@ def _lapack():
                 continue
             getrf.argtypes, getrf.restype = [ctypes.c_void_p] * 6, None
             getrs.argtypes, getrs.restype = [ctypes.c_void_p] * 9 + [ctypes.c_size_t], None
-            return getrf, getrs, integer, np.dtype(np.int64 if integer is ctypes.c_int64 else np.int32)
+            found = getrf, getrs, integer, np.dtype(np.int64 if integer is ctypes.c_int64 else np.int32)
+            if _solves_correctly(found):
+                return found
     return None
+
+
+def _solves_correctly(lapack) -> bool:
+    """One small system with pivoting through the found routines, against its known solution."""
+    M = np.array([[0.0, 2.0, 1.0], [1.0, 1.0, 0.0], [3.0, 0.0, 1.0]])
+    x = np.array([1.0, -2.0, 0.5])
+    try:
+        factors = LU(M, lapack)
+    except np.linalg.LinAlgError:
+        return False
+    return bool(np.allclose(factors.solve(M @ x), x, rtol=0, atol=1e-12)
+                and factors.sign == np.sign(np.linalg.det(M)))
 
 
 def available() -> bool:
@@ -55,18 +71,20 @@ SMALL = 40
 class LU:
     """LU factors (partial pivoting) of a square matrix: solves with it, sign and log|det|.
 
+    ``lapack``: the routines to factor with (default: NumPy's LAPACK above SMALL unknowns, else its inverse).
     Raises ``numpy.linalg.LinAlgError`` if the matrix is exactly singular or not finite.
     """
 
-    def __init__(self, matrix: np.ndarray):
+    def __init__(self, matrix: np.ndarray, lapack=None):
         # C order is the transpose in Fortran's eyes: LAPACK factors M^T, and solves with M as with its transpose
         a = np.array(matrix, dtype=float, order="C")
         n = a.shape[0]
         if a.shape != (n, n) or not np.all(np.isfinite(a)):
             raise np.linalg.LinAlgError("LU needs a finite square matrix")
         self.n = n
-        lapack = _lapack()
-        if lapack is None or n <= SMALL:
+        if lapack is None and n > SMALL:
+            lapack = _lapack()
+        if lapack is None:
             self._inverse = np.linalg.inv(a)
             self.sign, self.log_abs_det = (float(v) for v in np.linalg.slogdet(a))
             return
