@@ -497,6 +497,12 @@ def _outside(multipliers: np.ndarray, kind: str) -> int:
     return int(np.sum(outside & ~real))
 
 
+# a location ends where its test function is this close to zero: a multiplier's modulus is no more accurate
+# (the seed model's monodromy at 200 RK4 steps a period is good to 1e-8 - 1e-6); at a fold lam is stationary
+# along the arc, so a lam component t of the tangent puts lam within t^2 / (2 curvature) of the turn
+TEST_ACCURACY = {"fold": 1e-9, "period-doubling": 1e-10, "neimark-sacker": 1e-10}
+
+
 def _test_value(point: Point, kind: str, reference: Point) -> float:
     """Scalar whose sign change marks the event (``reference``: the bracket's first point, for scaling)."""
     if kind == "fold":
@@ -552,7 +558,8 @@ def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor,
         # a fold's test function is the tangent: the multipliers are needed at the located point only
         best = _point(c, u_s, c.linearize(u_s, t), iterations, monitor if kind != "fold" else None)
         f_s = _test_value(best, kind, before)
-        if abs(b - a) < tol or f_s == 0 or (s_previous is not None and abs(s - s_previous) < tol):
+        if abs(b - a) < tol or abs(f_s) <= TEST_ACCURACY.get(kind, 0.0) or \
+                (s_previous is not None and abs(s - s_previous) < tol):
             break
         a, f_a, b, f_b, side = illinois_update(a, f_a, b, f_b, s, f_s, side)
         s_previous = s
