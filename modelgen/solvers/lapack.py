@@ -64,7 +64,8 @@ def available() -> bool:
 
 
 # below this size an explicit inverse (then a matrix-vector product per solve) beats the ctypes calls: measured
-# for one factorisation and 12 solves, 35 against 76 us at n = 8, even at n = 32-48, 0.59 against 0.19 ms at 107
+# for one factorisation and 12 solves, 35 (inverse) against 76 us (LAPACK) at n = 8, about even at n = 40,
+# 0.59 against 0.19 ms at n = 107
 SMALL = 40
 
 
