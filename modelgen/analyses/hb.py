@@ -27,9 +27,8 @@ class _Measures:
         self.orbit = OrbitMeasures(model.casadi, model.scales()[1])
 
     def __call__(self, x, omega, p):
-        C, w = self.hb.coefficients(x), omega / self.hb.nu
-        states = np.hstack([self.basis @ C, w * (self.rate_basis @ C)])
-        return self.orbit(self.hb.kernel.batch(BATCH_OUTPUTS, self.theta / w, states, p))
+        states = self.hb.states_at(x, omega, self.theta, self.basis, self.rate_basis)
+        return self.orbit(self.hb.kernel.batch(BATCH_OUTPUTS, self.theta / (omega / self.hb.nu), states, p))
 
 
 def starting_guess(model: Model, hb: HarmonicBalance, omega: float, p: np.ndarray, periods: int = 400,

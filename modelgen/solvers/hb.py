@@ -249,12 +249,15 @@ class HarmonicBalance(OnKernel):
         """Fourier coefficients as a (2H+1, n_dof) array."""
         return np.asarray(X, dtype=float).reshape(self.n_dof, 2 * self.harmonics + 1).T
 
-    def states_at(self, X, omega: float, theta: np.ndarray) -> np.ndarray:
-        """Scaled states [y; y'] at phases theta of the base period, shape (len(theta), 2 n)."""
+    def states_at(self, X, omega: float, theta: np.ndarray, E: np.ndarray | None = None,
+                  ED: np.ndarray | None = None) -> np.ndarray:
+        """Scaled states [y; y'] at phases theta of the base period, shape (len(theta), 2 n); ``E`` and ``ED``:
+        the basis there and E D, if the caller keeps them (the same phases at every call)."""
         C = self.coefficients(X)
-        E = basis(self.harmonics, theta)
+        E = basis(self.harmonics, theta) if E is None else E
+        ED = E @ self._cache["D"] if ED is None else ED
         w = omega / self.nu
-        return np.hstack([E @ C, w * (E @ self._cache["D"] @ C)])
+        return np.hstack([E @ C, w * (ED @ C)])
 
     def _switches_at(self, C, w, theta, p) -> np.ndarray:
         E = basis(self.harmonics, theta)
@@ -557,10 +560,10 @@ def projected_jacobian(gy, gv, P, E, ED, w: float, theta, weights, E2: np.ndarra
     """sum_j P_kj (gy_j,iq E_jl + w gv_j,iq (E D)_jl) as the (n m, n m) matrix with rows (i, k), columns (q, l).
 
     gy, gv: the sample Jacobians (M, n, n) at the quadrature nodes theta (weights), P the projection and E, E D
-    the basis there (E2, if given, the basis to 2H there). Entries that are the same at every node (the linear part of the model) are projected at
-    once (G kron P E). For an entry d(theta) that varies along the orbit, sum_j w_j d_j e_k e_l follows from
-    the harmonics 0..2H of d by the product-to-sum identities (exact at every node), so each block costs the
-    4H + 1 projections of d instead of an m x M x m product.
+    the basis there (E2, if given, the basis to 2H there). Entries that are the same at every node (the linear
+    part of the model) are projected at once (G kron P E). For an entry d(theta) that varies along the orbit,
+    sum_j w_j d_j e_k e_l follows from the harmonics 0..2H of d by the product-to-sum identities (exact at every
+    node), so each block costs the 4H + 1 projections of d instead of an m x M x m product.
     """
     n = gy.shape[1]
     m = E.shape[1]
