@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import gc
-import json
 import math
 from dataclasses import asdict
 import os
@@ -15,6 +14,7 @@ from pathlib import Path
 from . import interrupt
 from .errors import ModelgenError
 from .params import parse_assignments
+from .runner import PLOT_SUFFIXES, Run, RunSettings, check_suffix, emit
 from .solvers.tolerance import DEFAULT_TOL
 
 
@@ -263,12 +263,7 @@ def _model(args):
 
 
 def _emit(args, data: dict, text: str) -> None:
-    from .timings import part, WATCH
-
-    with part("output"):
-        if args.json:
-            data["timings"] = WATCH.snapshot()
-        print(json.dumps(data, indent=2) if args.json else text)
+    emit(data, text, args.json)
 
 
 # options that say where results go and how they look, not how they are computed
@@ -277,53 +272,12 @@ _PRESENTATION = {"command", "model", "assignments", "parameter_file", "json", "o
                  "scheduler", "verbose", "digits"}
 
 
-def _run_record(args, models) -> dict:
-    """What makes a result what it is: the models (equations, every parameter) and the solver settings."""
-    from .provenance import model_record
-
-    settings = {"command": args.command, **{k: v for k, v in vars(args).items() if k not in _PRESENTATION}}
-    return {"models": [model_record(m, getattr(args, "model", None)) for m in models], "settings": settings}
-
-
-def _provenance(args, models, kernel=None) -> dict:
-    from .provenance import provenance
-
-    record = _run_record(args, models)
-    result = provenance([(m, getattr(args, "model", None)) for m in models], record["settings"], kernel,
-                        getattr(args, "argv", None))
-    if getattr(args, "resume", None):
-        result["resumed_from"] = str(args.resume)
-    return result
-
-
-def _stored_for_resume(args, models):
-    """The file --resume names, checked against this command (None without --resume)."""
-    if not args.resume:
-        return None
-    from .resume import check_resumable
-    from .results import read_result
-
-    stored = read_result(args.resume)
-    check_resumable(stored, _run_record(args, models))
-    return stored
-
-
-def _interrupted_exit(partial: str | None, written: str | None, what: str, resumable: bool = True) -> int | None:
-    """Say what an interruption kept and return its exit code (None if the result is complete)."""
-    if not partial:
-        signum = interrupt.requested()
-        if signum is not None:  # the signal came after the last point: nothing is missing
-            print(f"modelgen: {interrupt.signal_name(signum)} arrived after the computation had finished; "
-                  "the result is complete", file=sys.stderr)
-        return None
-    if not resumable:
-        where = f"written to {written}, marked partial" if written else "printed above, marked partial"
-    else:
-        where = (f"written to {written}, marked partial (go on with --resume {written})" if written
-                 else "printed above, marked partial (with --out FILE it could be resumed)")
-    print(f"modelgen: {partial}; the finished {what} are {where}", file=sys.stderr)
-    signum = interrupt.requested()
-    return interrupt.exit_code(signum) if signum is not None else 1
+def _run(args, models) -> Run:
+    """The run of this command on ``models``: its solver settings are the options not in ``_PRESENTATION``."""
+    settings = {k: v for k, v in vars(args).items() if k not in _PRESENTATION}
+    return Run(RunSettings(args.command, settings, getattr(args, "model", None), getattr(args, "out", None),
+                           getattr(args, "resume", None), json=bool(getattr(args, "json", False)),
+                           argv=getattr(args, "argv", None)), models)
 
 
 def cmd_models(args) -> int:
@@ -387,7 +341,8 @@ def cmd_modes(args) -> int:
 
     model = _model(args)
     result = modes(model)
-    _emit(args, {**modes_data(model, result), "provenance": _provenance(args, [model])}, modes_text(model, result))
+    _emit(args, {**modes_data(model, result), "provenance": _run(args, [model]).provenance()},
+          modes_text(model, result))
     return 0
 
 
@@ -398,7 +353,7 @@ def cmd_static(args) -> int:
 
     model = _model(args)
     result = statics(model)
-    _emit(args, {**static_data(model, result, args.dimensionless), "provenance": _provenance(args, [model])},
+    _emit(args, {**static_data(model, result, args.dimensionless), "provenance": _run(args, [model]).provenance()},
           static_text(model, result, args.dimensionless))
     return 0
 
@@ -440,7 +395,7 @@ def cmd_mesh(args) -> int:
     text = mesh_text(data)
     if args.plot:
         text += f"\nfigure: {plot_mesh(data, args.plot)}"
-    _emit(args, {**data, "provenance": _provenance(args, [model])}, text)
+    _emit(args, {**data, "provenance": _run(args, [model]).provenance()}, text)
     return 0
 
 
@@ -461,7 +416,7 @@ def cmd_export(args) -> int:
             "interfaces": ["ModelExchange", "CoSimulation"], "platform": result.platform, "bytes": result.size,
             "states": layout.n_states, "event_indicators": layout.n_event_indicators,
             "variables": len(layout.variables), "seconds": {k: round(v, 3) for k, v in result.seconds.items()},
-            "provenance": _provenance(args, [model])}
+            "provenance": _run(args, [model]).provenance()}
     _emit(args, data, f"wrote {result.path} (FMI 2.0, Model Exchange and Co-Simulation, {result.platform}, "
                       f"{result.size / 1024:.0f} kB): {layout.n_states} states, {layout.n_event_indicators} event "
                       f"indicators, {len(layout.variables)} variables; {result.seconds['total']:.1f} s")
@@ -491,7 +446,7 @@ def cmd_report(args) -> int:
         "modes": modes_data(model, modes),
         "codegen": {"files": sorted(generated.files), "backend": loaded.backend,
                     "library": str(loaded.library) if loaded.library else None},
-        "provenance": _provenance(args, [model], loaded),
+        "provenance": _run(args, [model]).provenance(loaded),
     }
     text = "\n\n".join([
         derive_text(model),
@@ -509,11 +464,6 @@ def _settings(args):
     return IntegrationSettings(args.settle_periods, args.record_periods, args.steps_per_period, args.events)
 
 
-def _check_output(path: str | None, suffixes: tuple[str, ...], option: str) -> None:
-    if path is not None and Path(path).suffix not in suffixes:
-        raise ModelgenError(f"{option} must end in {' or '.join(suffixes)}, got '{path}'")
-
-
 def cmd_simulate(args) -> int:
     """``modelgen simulate``: steady response at one mesh frequency (fixed-step RK4 on generated C); returns the exit
     status.
@@ -523,8 +473,8 @@ def cmd_simulate(args) -> int:
     from .analyses.steady import simulate
     from .results import simulation_data
 
-    _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
-    _check_output(args.out, (".npz",), "--out")
+    check_suffix(args.plot, PLOT_SUFFIXES, "--plot")
+    check_suffix(args.out, (".npz",), "--out")
     settings = _settings(args)
     model = _model(args)
     state = None
@@ -535,7 +485,7 @@ def cmd_simulate(args) -> int:
             raise ModelgenError(f"--state needs comma-separated numbers, got '{args.state}'") from None
     result = simulate(model, f_hz=args.fm, omega=args.omega, settings=settings, state=state)
     data = simulation_data(result)
-    data["provenance"] = _provenance(args, [model], model.kernel())
+    data["provenance"] = _run(args, [model]).provenance(model.kernel())
     if args.plot:
         from .plots import plot_simulation
 
@@ -586,16 +536,14 @@ def _simulation_text(result, data: dict, wording=None) -> str:
 
 def cmd_sweep(args) -> int:
     """``modelgen sweep``: frequency response by sweeping up and/or down; returns the exit status."""
-    from .progress import ProgressBar
     from .analyses.sweep import frequency_grid, sweep_frequencies
     from .measures import coordinate_indices
     from .results import sweep_data, write_sweep
     from .resume import sweep_branches
 
-    _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
-    _check_output(args.out, (".csv", ".json", ".npz"), "--out")
-    _check_output(args.resume, (".csv", ".json", ".npz"), "--resume")
-    out = args.out or args.resume
+    check_suffix(args.plot, PLOT_SUFFIXES, "--plot")
+    check_suffix(args.out, (".csv", ".json", ".npz"), "--out")
+    check_suffix(args.resume, (".csv", ".json", ".npz"), "--resume")
     settings = _settings(args)
     grid = frequency_grid(args.fmin, args.fmax, args.df, args.n)
     model = _model(args)
@@ -605,20 +553,20 @@ def cmd_sweep(args) -> int:
         unknown = [c for c in coordinates if c not in names]
         if unknown:
             raise ModelgenError(f"unknown coordinate(s) {', '.join(unknown)} (have {', '.join(names)})")
-    stored = _stored_for_resume(args, [model])
+    run = _run(args, [model])
     directions = ("up", "down") if args.direction == "both" else (args.direction,)
-    resume = sweep_branches(stored, model, grid, directions) if stored else None
-    progress = ProgressBar("sweep up" if args.direction != "down" else "sweep down", enabled=None if not args.json else False)
+    resume = sweep_branches(run.stored, model, grid, directions) if run.stored else None
+    progress = run.bar("sweep up" if args.direction != "down" else "sweep down")
     if not args.json:
         model.kernel()  # compile before the progress bar starts
     result = sweep_frequencies(model, grid, args.direction, settings, progress=progress, parallel=not args.serial,
                                resume=resume)
-    if progress.enabled and result.interrupted:
-        sys.stderr.write("\n")
-    provenance = _provenance(args, [model], model.kernel())
+    if result.interrupted:
+        run.end_line()
+    provenance = run.provenance(model.kernel())
     data = sweep_data(result, provenance)
-    if out:
-        data["out"] = str(write_sweep(result, out, provenance))
+    if run.destination:
+        data["out"] = str(write_sweep(result, run.destination, provenance))
     if args.plot and not result.interrupted:
         from .plots import plot_sweep
 
@@ -642,8 +590,8 @@ def cmd_sweep(args) -> int:
     for key in ("out", "plot"):
         if key in data:
             lines.append(f"wrote {data[key]}")
-    _emit(args, data, "\n".join(lines))
-    code = _interrupted_exit(data["partial"], data.get("out"), "frequencies")
+    run.emit(data, "\n".join(lines))
+    code = run.exit_code(data["partial"], data.get("out"), "frequencies")
     if code is not None:
         return code
     if errors:
@@ -659,8 +607,8 @@ def cmd_loadshare(args) -> int:
     from .measures import DYNAMIC_FACTOR_DEFINITION
     from .results import write_json, write_rows
 
-    _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
-    _check_output(args.out, (".json", ".csv"), "--out")
+    check_suffix(args.plot, PLOT_SUFFIXES, "--plot")
+    check_suffix(args.out, (".json", ".csv"), "--out")
     settings = _settings(args)
     try:
         freqs = [float(f) for f in args.fm.split(",")]
@@ -675,8 +623,8 @@ def cmd_loadshare(args) -> int:
         partial = f"{result.interrupted}: {done} of {len(cases) * len(freqs)} (case, frequency) pairs done"
     kernel = result.models[0].kernel() if result.models else None
     rows = [asdict(r) for r in result.rows]
-    data = {"model": args.model, "partial": partial, "rows": rows,
-            "provenance": _provenance(args, list(result.models), kernel)}
+    run = _run(args, result.models)
+    data = {"model": args.model, "partial": partial, "rows": rows, "provenance": run.provenance(kernel)}
     if args.out:
         if args.out.endswith(".csv"):
             write_rows(args.out, f"modelgen loadshare of {args.model}: one row per case, mesh frequency and mesh; "
@@ -700,8 +648,8 @@ def cmd_loadshare(args) -> int:
     for key in ("out", "plot"):
         if key in data:
             lines.append(f"wrote {data[key]}")
-    _emit(args, data, "\n".join(lines))
-    code = _interrupted_exit(partial, data.get("out"), "rows", resumable=False)
+    run.emit(data, "\n".join(lines))
+    code = run.exit_code(partial, data.get("out"), "rows", resumable=False)
     return 0 if code is None else code
 
 
@@ -760,23 +708,12 @@ def _wording(args, model):
     return wording_for(model.casadi, getattr(args, "digits", None))
 
 
-def _neutral_units(args, model, data: dict) -> None:
+def _neutral_units(wording, model, data: dict) -> None:
     """A model without meshes or scales: its coordinates are in its own units, not / L."""
-    wording = _wording(args, model)
     if not wording.scaled:
         units = {k: v for k, v in wording.units.items() if k in model.casadi.state_names}
         data["coordinates_unit"] = "the model's own units" + (f": {units}" if any(units.values()) else
                                                                " (dimensionless)")
-
-
-def _coverage(args, model, response):
-    """How much of the requested range the branch traced (``covered`` in the JSON, a line with the remedy)."""
-    from .coverage import response_coverage
-
-    if response.parameter is not None:
-        return response_coverage(response, args.pmin, args.pmax, "up")
-    lo, hi = _omega_range(args, model)
-    return response_coverage(response, lo, hi, "down" if args.down else "up", hz=_wording(args, model).scaled)
 
 
 def _accuracy_line(response, wording) -> str:
@@ -794,83 +731,36 @@ def _accuracy_line(response, wording) -> str:
     return line
 
 
-def _announce_build(model, quiet: bool) -> None:
-    """Say so when the model is about to be derived and compiled (seconds, once; cached afterwards)."""
-    from .numeric import model_cache
-
-    key = model.derivation_key
-    if not quiet and (key is None or model_cache.load(key, "casadi") is None):
-        print("[modelgen] deriving and compiling the model (cached after the first run)", file=sys.stderr)
-
-
-def _progress_printer(args):
-    quiet = args.json or not sys.stderr.isatty()
-
-    def progress(n, lam):
-        if not quiet:
-            sys.stderr.write(f"\r[modelgen] continuation: {n} points, at {lam:.6g}   ")
-            sys.stderr.flush()
-
-    return quiet, progress
-
-
-def _continuation_partial(responses) -> str | None:
-    """Why a continuation is partial: which branch a signal stopped, after how many points, where."""
-    stopped = next((r for r in responses if r.interrupted), None)
-    if stopped is None:
-        return None
-    which = "the branch" if stopped is responses[0] else f"the period-{stopped.nu} branch"
-    where = f", up to {stopped.points[-1].f_hz:.6g} Hz" if stopped.points and stopped.parameter is None else ""
-    return f"{interrupt.reason() or 'interrupted'}: {which} has {len(stopped.points)} points{where}"
-
-
-def _continuation_record(responses) -> list[dict]:
-    from .solvers.records import branch_record
-
-    return [{"nu": r.nu, "branch": branch_record(r.solver_branch)} for r in responses]
-
-
-def _write_continuation(args, data: dict, responses) -> None:
-    """--out (or the --resume file): the result with its continuation record."""
-    from .results import write_json
-
-    from .timings import part, WATCH
-
-    out = args.out or args.resume
-    if out:
-        with part("output"):
-            data["out"] = str(write_json({**data, "timings": WATCH.snapshot(),
-                                          "continuation": _continuation_record(responses)}, out))
-
-
 def cmd_shoot(args) -> int:
     """``modelgen shoot``: periodic solutions by shooting with continuation, Floquet multipliers, branch switching;
     returns the exit status.
     """
     from .analyses.shooting import shooting_response
-    from .resume import continuation_branches
+    from .coverage import response_coverage
     from .results import response_data
+    from .runner import continuation_partial
     from .solvers.shooting import check_shooting
 
-    _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
-    _check_output(args.out, (".json",), "--out")
-    _check_output(args.resume, (".json",), "--resume")
+    check_suffix(args.plot, PLOT_SUFFIXES, "--plot")
+    check_suffix(args.out, (".json",), "--out")
+    check_suffix(args.resume, (".json",), "--resume")
     tol = _resolution(args, "steps_per_period", 200)
     check_shooting(args.steps_per_period, args.segments, args.nu)
     model = _model(args)
-    stored = _stored_for_resume(args, [model])
-    quiet, progress = _progress_printer(args)
-    _announce_build(model, quiet)
+    run = _run(args, [model])
+    stored = run.stored
+    run.announce_build()
     lo, hi = _omega_range(args, model)
+    direction = "down" if args.down else "up"
     # a resumed run goes on at the steps its file was traced with (where --tol had raised them)
     steps = int(stored.data.get("steps_per_period", args.steps_per_period)) if stored else args.steps_per_period
     responses = shooting_response(model, lo, hi, steps, args.segments, args.nu, args.ds,
-                                  args.ds_max, args.max_steps, "down" if args.down else "up",
-                                  switch=not args.no_switch, progress=progress, events=not args.fixed_steps,
-                                  resume=continuation_branches(stored) if stored else (), tol=tol)
-    if not quiet:
-        sys.stderr.write("\n")
+                                  args.ds_max, args.max_steps, direction,
+                                  switch=not args.no_switch, progress=run.progress, events=not args.fixed_steps,
+                                  resume=run.continuation_branches(), tol=tol)
+    run.end_line()
     main_response = responses[0]
+    wording = _wording(args, model)
     data = response_data(main_response)
     steps = main_response.samples  # as --tol left them
     data["method"] = (f"shooting ({args.segments} segment(s), {steps} RK4 steps per period, "
@@ -878,29 +768,29 @@ def cmd_shoot(args) -> int:
                       + ") + pseudo-arclength continuation, monodromy multipliers")
     data["steps_per_period"], data["segments"] = steps, args.segments
     data["switched_branches"] = [response_data(r) for r in responses[1:]]
-    data["partial"] = _continuation_partial(responses)
-    covered = _coverage(args, model, main_response)
+    data["partial"] = continuation_partial(responses)
+    covered = response_coverage(main_response, lo, hi, direction, hz=wording.scaled)
     data["covered"] = covered.as_dict()
-    _neutral_units(args, model, data)
-    data["provenance"] = _provenance(args, [model], model.kernel())
-    _write_continuation(args, data, responses)
+    _neutral_units(wording, model, data)
+    data["provenance"] = run.provenance(model.kernel())
+    run.write_continuation(data, responses)
     if args.plot and not data["partial"]:
         from .plots import plot_response
 
         coordinates = args.coordinates.split(",") if args.coordinates else None
         data["plot"] = str(plot_response(main_response, args.plot, coordinates, extra=responses[1:],
-                                         wording=_wording(args, model)))
+                                         wording=wording))
     lines = []
     for r in responses:
-        lines += _response_lines(r, f"shooting, period {r.nu} T", wording=_wording(args, model),
+        lines += _response_lines(r, f"shooting, period {r.nu} T", wording=wording,
                                  covered=covered if r is main_response else None)
     if data["partial"]:
         lines.append(f"partial: {data['partial']}" + (" (no plot drawn)" if args.plot else ""))
     for key in ("out", "plot"):
         if key in data:
             lines.append(f"wrote {data[key]}")
-    _emit(args, data, "\n".join(lines))
-    code = _interrupted_exit(data["partial"], data.get("out"), "points")
+    run.emit(data, "\n".join(lines))
+    code = run.exit_code(data["partial"], data.get("out"), "points")
     if code is not None:
         return code
     failed = [r for r in responses if r.status in ("stalled", "newton-failed")]
@@ -914,49 +804,51 @@ def cmd_shoot(args) -> int:
 def cmd_hb(args) -> int:
     """``modelgen hb``: frequency response by harmonic balance and arclength continuation; returns the exit status."""
     from .analyses.hb import frequency_response, parameter_response
-    from .resume import continuation_branches
+    from .coverage import response_coverage
     from .results import response_data
+    from .runner import continuation_partial
     from .solvers.hb import check_discretisation, default_samples
 
-    _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
-    _check_output(args.out, (".json",), "--out")
-    _check_output(args.resume, (".json",), "--resume")
+    check_suffix(args.plot, PLOT_SUFFIXES, "--plot")
+    check_suffix(args.out, (".json",), "--out")
+    check_suffix(args.resume, (".json",), "--resume")
     tol = _resolution(args, "harmonics", 10)
     samples_default = args.samples is None  # then N follows H where --tol raises it
     args.samples = args.samples if args.samples is not None else default_samples(max(args.harmonics, 1))
     check_discretisation(args.harmonics, args.samples, args.nu)
     model = _model(args)
-    stored = _stored_for_resume(args, [model])
-    resume = continuation_branches(stored)[0][1] if stored else None
+    run = _run(args, [model])
+    stored = run.stored
+    resume = run.continuation_branches()[0][1] if stored else None
     harmonics, samples = args.harmonics, None if samples_default else args.samples
     if stored:  # a resumed run goes on with the H and N its file was traced with (where --tol had raised H)
         harmonics, samples = int(stored.data.get("harmonics", harmonics)), stored.data.get("samples", samples)
-    quiet, progress = _progress_printer(args)
-    _announce_build(model, quiet)
+    run.announce_build()
     if args.param:
         if args.pmin is None or args.pmax is None or args.fm is None:
             raise ModelgenError("--param needs --pmin, --pmax and --fm")
         response = parameter_response(model, args.param, args.pmin, args.pmax, model.omega_from_hz(args.fm),
                                       args.harmonics, args.samples, args.nu, args.ds or 0.03, args.ds_max or 0.03,
-                                      args.max_steps, progress=progress, stability_method=args.stability,
+                                      args.max_steps, progress=run.progress, stability_method=args.stability,
                                       resume=resume)
     else:
         lo, hi = _omega_range(args, model)
         response = frequency_response(model, lo, hi, harmonics, samples, args.nu, args.ds, args.ds_max,
-                                      args.max_steps, "down" if args.down else "up", progress=progress,
+                                      args.max_steps, "down" if args.down else "up", progress=run.progress,
                                       stability_method=args.stability, resume=resume, tol=tol)
-    if not quiet:
-        sys.stderr.write("\n")
+    run.end_line()
+    wording = _wording(args, model)
     data = response_data(response)
     data["method"] = ("harmonic balance (Fourier integrals split at every contact change, exact quadrature of each "
                       "smooth piece) + pseudo-arclength continuation, Floquet multipliers from "
                       + ("the monodromy along the orbit" if args.stability == "monodromy" else "Hill's method"))
-    data["partial"] = _continuation_partial([response])
-    covered = _coverage(args, model, response)
+    data["partial"] = continuation_partial([response])
+    covered = (response_coverage(response, args.pmin, args.pmax, "up") if response.parameter is not None else
+               response_coverage(response, lo, hi, "down" if args.down else "up", hz=wording.scaled))
     data["covered"] = covered.as_dict()
-    _neutral_units(args, model, data)
-    data["provenance"] = _provenance(args, [model], model.kernel())
-    _write_continuation(args, data, [response])
+    _neutral_units(wording, model, data)
+    data["provenance"] = run.provenance(model.kernel())
+    run.write_continuation(data, [response])
     coordinates = args.coordinates.split(",") if args.coordinates else None
     if args.plot and not data["partial"]:
         from .plots import plot_response
@@ -967,18 +859,17 @@ def cmd_hb(args) -> int:
 
             f = [pt.f_hz for pt in response.points]
             sweep = sweep_frequencies(model, frequency_grid(min(f), max(f), df=args.overlay_sweep), "both")
-        data["plot"] = str(plot_response(response, args.plot, coordinates, sweep=sweep,
-                                         wording=_wording(args, model)))
+        data["plot"] = str(plot_response(response, args.plot, coordinates, sweep=sweep, wording=wording))
     label = (f"harmonic balance H = {response.harmonics}, N = {response.samples}"
              + (f", nu = {response.nu}" if response.nu > 1 else ""))
-    lines = _response_lines(response, label, args.param, _wording(args, model), covered)
+    lines = _response_lines(response, label, args.param, wording, covered)
     if data["partial"]:
         lines.append(f"partial: {data['partial']}" + (" (no plot drawn)" if args.plot else ""))
     for key in ("out", "plot"):
         if key in data:
             lines.append(f"wrote {data[key]}")
-    _emit(args, data, "\n".join(lines))
-    code = _interrupted_exit(data["partial"], data.get("out"), "points")
+    run.emit(data, "\n".join(lines))
+    code = run.exit_code(data["partial"], data.get("out"), "points")
     if code is not None:
         return code
     if response.status in ("stalled", "newton-failed"):
@@ -993,37 +884,35 @@ def cmd_boundary(args) -> int:
     the exit status.
     """
     from .analyses.boundary import BoundaryResume, boundary
-    from .results import boundary_data, write_json
+    from .results import boundary_data
     from .solvers.hb import check_discretisation, default_samples
     from .solvers.shooting import check_shooting
 
-    _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
-    _check_output(args.out, (".json",), "--out")
-    _check_output(args.resume, (".json",), "--resume")
+    check_suffix(args.plot, PLOT_SUFFIXES, "--plot")
+    check_suffix(args.out, (".json",), "--out")
+    check_suffix(args.resume, (".json",), "--resume")
     check_discretisation(args.harmonics, default_samples(max(args.harmonics, 1)))
     check_shooting(args.steps_per_period, 1, 1)
     model = _model(args)
-    stored = _stored_for_resume(args, [model])
+    run = _run(args, [model])
+    stored = run.stored
     resume = BoundaryResume.from_record(stored.data.get("continuation"), str(stored.path)) if stored else None
-    quiet, progress = _progress_printer(args)
-    _announce_build(model, quiet)
+    run.announce_build()
     lo, hi = _omega_range(args, model)
     result = boundary(model, args.param, args.pmin, args.pmax, lo, hi, args.method, args.harmonics,
-                      args.steps_per_period, args.max_steps, progress=progress, resume=resume)
-    if not quiet:
-        sys.stderr.write("\n")
+                      args.steps_per_period, args.max_steps, progress=run.progress, resume=resume)
+    run.end_line()
+    wording = _wording(args, model)
     data = boundary_data(result)
     data["partial"] = result.partial
-    data["provenance"] = _provenance(args, [model], model.kernel())
-    out = args.out or args.resume
-    if out:
-        data["out"] = str(write_json({**data, "continuation": result.resume_record()}, out))
+    data["provenance"] = run.provenance(model.kernel())
+    run.write_json(data, result.resume_record())
     if args.plot and not result.partial:
         from .plots import plot_boundary
 
-        data["plot"] = str(plot_boundary(result, args.plot, _wording(args, model), model.scales()[0]))
+        data["plot"] = str(plot_boundary(result, args.plot, wording, model.scales()[0]))
     name = result.parameter
-    at, span, band, short = _frequency_words(_wording(args, model), model.scales()[0])
+    at, span, band, short = _frequency_words(wording, model.scales()[0])
     method = (f"harmonic balance H = {args.harmonics}" if args.method == "hb" else
               f"shooting, {args.steps_per_period} RK4 steps per period")
     lines = [f"model {result.model}: boundary in (frequency, {name}) over {name} {result.value_min:g} to "
@@ -1055,8 +944,8 @@ def cmd_boundary(args) -> int:
     for key in ("out", "plot"):
         if key in data:
             lines.append(f"wrote {data[key]}")
-    _emit(args, data, "\n".join(lines))
-    code = _interrupted_exit(result.partial, data.get("out"), "curves and frequency responses")
+    run.emit(data, "\n".join(lines))
+    code = run.exit_code(result.partial, data.get("out"), "curves and frequency responses")
     if code is not None:
         return code
     failed = [c for c in result.curves if c.status in ("stalled", "newton-failed")]
@@ -1088,11 +977,10 @@ def cmd_map(args) -> int:
     """
     from .analyses.maps import MapSettings, dashboard_link, parameter_map, parse_grid, stored_records
     from .analyses.model_payload import payload_for
-    from .progress import ProgressBar
 
-    _check_output(args.plot, (".png", ".pdf", ".svg"), "--plot")
-    _check_output(args.out, (".nc",), "--out")
-    _check_output(args.csv, (".csv",), "--csv")
+    check_suffix(args.plot, PLOT_SUFFIXES, "--plot")
+    check_suffix(args.out, (".nc",), "--out")
+    check_suffix(args.csv, (".csv",), "--csv")
     axes = [parse_grid(text) for text in args.grid]
     if args.plot and len(axes) > 2:
         raise ModelgenError("--plot draws maps of one or two grid axes")
@@ -1101,12 +989,12 @@ def cmd_map(args) -> int:
     payload = payload_for(args.model, args.parameter_file)
     overrides = parse_assignments(args.assignments)
     model = payload.model(overrides)  # the grid's values are the tasks' own; recorded at the command's values
+    run = _run(args, [model])
     if args.resume and not args.resume.endswith(".nc") and Path(args.resume).is_file():
-        _stored_for_resume(args, [model])  # another command's result: say whose it is
-    _check_output(args.resume, (".nc",), "--resume")
-    stored = _stored_for_resume(args, [model])
-    progress = ProgressBar("map", enabled=None if not args.json else False,
-                           describe=lambda value: "grid points done")
+        run.stored  # another command's result: say whose it is
+    check_suffix(args.resume, (".nc",), "--resume")
+    stored = run.stored
+    progress = run.bar("map", describe=lambda value: "grid points done")
 
     def dashboard(client) -> None:
         link = dashboard_link(client)
@@ -1117,9 +1005,9 @@ def cmd_map(args) -> int:
                            args.scheduler, progress=progress, payload=payload,
                            resume=stored_records(args.resume, axes, settings) if stored else (),
                            submitted=dashboard)
-    if progress.enabled and result.interrupted:
-        sys.stderr.write("\n")
-    provenance = _provenance(args, [model], None if args.scheduler else model.kernel())
+    if result.interrupted:
+        run.end_line()
+    provenance = run.provenance(None if args.scheduler else model.kernel())
     if args.scheduler:
         provenance["numerics"] = result.numerics()
     data = {"model": result.model, "method": settings.method, "workers": result.workers, "seconds": result.seconds,
@@ -1127,9 +1015,8 @@ def cmd_map(args) -> int:
             "points": [{**{a.name: a.values[i] for a, i in zip(axes, r["index"])},
                         **{k: v for k, v in r.items() if k != "index"}} for r in result.records],
             "provenance": provenance}
-    out = args.out or args.resume
-    if out:
-        data["out"] = str(result.write_netcdf(out, provenance))
+    if run.destination:
+        data["out"] = str(result.write_netcdf(run.destination, provenance))
     if args.csv:
         data["csv"] = str(result.write_csv(args.csv, provenance))
     if args.plot and not result.partial:
@@ -1162,9 +1049,9 @@ def cmd_map(args) -> int:
     for key in ("out", "csv", "plot"):
         if key in data:
             lines.append(f"wrote {data[key]}")
-    _emit(args, data, "\n".join(lines))
-    code = _interrupted_exit(result.partial, data.get("out") or data.get("csv"), "grid points",
-                             resumable="out" in data or not data.get("csv"))
+    run.emit(data, "\n".join(lines))
+    code = run.exit_code(result.partial, data.get("out") or data.get("csv"), "grid points",
+                         resumable="out" in data or not data.get("csv"))
     if code is not None:
         return code
     if result.failed:

@@ -67,6 +67,11 @@ def handling() -> Iterator[None]:
         _State.active, _State.keeping, _State.signum = False, False, None
 
 
+def active() -> bool:
+    """Inside :func:`handling`: the handlers are installed."""
+    return _State.active
+
+
 def keep() -> None:
     """Something is finished: from now on the first signal asks the loops to stop instead of raising."""
     if _State.active:

@@ -193,19 +193,17 @@ def test_a_boundary_interrupted_by_sigint_resumes_to_the_uninterrupted_result(tm
     import os
     import signal
 
-    from modelgen import cli
+    from modelgen.runner import Run
 
     whole, part = whole_boundary, tmp_path / "part.json"
     calls, sent = [], []
 
-    def printer(args):
-        def progress(n, lam):
-            calls.append(n)
-            if len(calls) == at and not sent:
-                sent.append(os.kill(os.getpid(), signal.SIGINT))
-        return True, progress
+    def progress(run, n, lam):
+        calls.append(n)
+        if len(calls) == at and not sent:
+            sent.append(os.kill(os.getpid(), signal.SIGINT))
 
-    monkeypatch.setattr(cli, "_progress_printer", printer)
+    monkeypatch.setattr(Run, "progress", progress)
     assert main([*BOUNDARY, "--out", str(part)]) == 130
     err = capsys.readouterr().err
     assert f"--resume {part}" in err and len(err.strip().splitlines()) == 1, err
