@@ -8,7 +8,7 @@ Typical use::
     loaded = model.compiled()       # generated C, compiled and loaded
 """
 
-from .errors import ModelgenError
+from .process.errors import ModelgenError
 from .pipeline import Model, load_model, resolve_definition
 
 _SYMBOLIC = {"Backlash": "functions", "BacklashEnergy": "functions", "Contact": "functions",

@@ -11,7 +11,7 @@ import importlib
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable
 
-from .errors import ModelDefinitionError
+from .process.errors import ModelDefinitionError
 from .gears.binding import Binding, with_geometry
 from .params import Parameter, ParameterTable, ParameterValues, fraction, nonnegative, positive
 
@@ -349,7 +349,7 @@ BUILTIN: dict[str, ModelDefinition] = {
 
 
 def get_builtin(name: str) -> ModelDefinition:
-    """The built-in model of this name; an unknown name is a :class:`~modelgen.errors.ModelDefinitionError` listing the
+    """The built-in model of this name; an unknown name is a :class:`~modelgen.process.errors.ModelDefinitionError` listing the
     known ones.
     """
     try:

@@ -11,8 +11,8 @@ import signal
 import sys
 from pathlib import Path
 
-from . import interrupt
-from .errors import ModelgenError
+from .process import interrupt
+from .process.errors import ModelgenError
 from .params import parse_assignments
 from .runner import PLOT_SUFFIXES, Run, RunSettings, check_suffix, emit
 from .solvers.tolerance import DEFAULT_TOL
@@ -471,7 +471,7 @@ def cmd_simulate(args) -> int:
     import numpy as np
 
     from .analyses.steady import simulate
-    from .results import simulation_data
+    from .records.results import simulation_data
 
     check_suffix(args.plot, PLOT_SUFFIXES, "--plot")
     check_suffix(args.out, (".npz",), "--out")
@@ -491,7 +491,7 @@ def cmd_simulate(args) -> int:
 
         data["plot"] = str(plot_simulation(result, model.casadi, args.plot))
     if args.out:
-        from .results import write_npz
+        from .records.results import write_npz
 
         t = result.trajectory
         write_npz(args.out, dict(times=t.times, states=t.states, outputs=t.outputs, poincare=t.poincare,
@@ -538,8 +538,8 @@ def cmd_sweep(args) -> int:
     """``modelgen sweep``: frequency response by sweeping up and/or down; returns the exit status."""
     from .analyses.sweep import frequency_grid, sweep_frequencies
     from .measures import coordinate_indices
-    from .results import sweep_data, write_sweep
-    from .resume import sweep_branches
+    from .records.results import sweep_data, write_sweep
+    from .records.resume import sweep_branches
 
     check_suffix(args.plot, PLOT_SUFFIXES, "--plot")
     check_suffix(args.out, (".csv", ".json", ".npz"), "--out")
@@ -605,7 +605,7 @@ def cmd_loadshare(args) -> int:
     """
     from .analyses.loadshare import load_sharing
     from .measures import DYNAMIC_FACTOR_DEFINITION
-    from .results import write_json, write_rows
+    from .records.results import write_json, write_rows
 
     check_suffix(args.plot, PLOT_SUFFIXES, "--plot")
     check_suffix(args.out, (".json", ".csv"), "--out")
@@ -737,7 +737,7 @@ def cmd_shoot(args) -> int:
     """
     from .analyses.shooting import shooting_response
     from .coverage import response_coverage
-    from .results import response_data
+    from .records.results import response_data
     from .runner import continuation_partial
     from .solvers.shooting import check_shooting
 
@@ -805,7 +805,7 @@ def cmd_hb(args) -> int:
     """``modelgen hb``: frequency response by harmonic balance and arclength continuation; returns the exit status."""
     from .analyses.hb import frequency_response, parameter_response
     from .coverage import response_coverage
-    from .results import response_data
+    from .records.results import response_data
     from .runner import continuation_partial
     from .solvers.hb import check_discretisation, default_samples
 
@@ -884,7 +884,7 @@ def cmd_boundary(args) -> int:
     the exit status.
     """
     from .analyses.boundary import BoundaryResume, boundary
-    from .results import boundary_data
+    from .records.results import boundary_data
     from .solvers.hb import check_discretisation, default_samples
     from .solvers.shooting import check_shooting
 
@@ -1065,7 +1065,7 @@ def cmd_rerun(args) -> int:
     """``modelgen rerun``: re-run the command that made a result file and say whether it reproduces; returns the exit
     status.
     """
-    from .rerun import rerun
+    from .records.rerun import rerun
 
     report = rerun(args.file, args.rtol, args.atol)
     print("\n".join(report.lines))
@@ -1079,7 +1079,7 @@ COMMANDS = {
     "shoot": cmd_shoot, "boundary": cmd_boundary, "map": cmd_map, "rerun": cmd_rerun, "mesh": cmd_mesh,
 }
 
-# commands whose finished points a signal does not lose (see modelgen.interrupt)
+# commands whose finished points a signal does not lose (see modelgen.process.interrupt)
 KEEPING = ("sweep", "hb", "shoot", "loadshare", "map", "boundary")
 
 
@@ -1091,7 +1091,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
     args.argv = argv
-    from .timings import WATCH, text as timings_text
+    from .process.timings import WATCH, text as timings_text
 
     WATCH.reset()
     try:
@@ -1123,7 +1123,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def run() -> None:
     """The ``modelgen`` command: :func:`main` as the whole of a process."""
-    from . import timings
+    from .process import timings
 
     timings.COUNT_STARTUP = True
     code = main()

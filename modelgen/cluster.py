@@ -20,7 +20,7 @@ import signal
 import threading
 from typing import Mapping
 
-from .errors import ModelgenError
+from .process.errors import ModelgenError
 
 PACKAGES = ("modelgen", "casadi", "sympy", "numpy")
 
@@ -28,7 +28,7 @@ PACKAGES = ("modelgen", "casadi", "sympy", "numpy")
 def local_versions() -> dict[str, str | None]:
     """The versions a worker must share with the client."""
     from . import __version__
-    from .versions import installed_version
+    from .process.versions import installed_version
 
     return {"modelgen": __version__, **{p: installed_version(p) for p in PACKAGES[1:]}}
 

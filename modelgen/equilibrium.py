@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SolveError
+from .process.errors import SolveError
 from .numeric.codegen import LoadedModel
 
 

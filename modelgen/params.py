@@ -8,7 +8,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Literal, Mapping
 
-from .errors import ParameterError
+from .process.errors import ParameterError
 
 if TYPE_CHECKING:
     import sympy as sp

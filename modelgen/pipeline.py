@@ -21,11 +21,11 @@ from typing import TYPE_CHECKING
 
 from .catalog import ModelDefinition, get_builtin
 from .equilibrium import StaticResult, static_equilibrium
-from .errors import ModelDefinitionError, SolveError
+from .process.errors import ModelDefinitionError, SolveError
 from .numeric.casadi_model import CasadiModel, build_casadi_model
 from .numeric.codegen import LoadedModel, load_compiled, virtual_machine
 from .params import ParameterTable, ParameterValues, Value, load_parameter_file
-from .timings import part
+from .process.timings import part
 
 if TYPE_CHECKING:  # SymPy is imported only when a model is derived
     from .symbolic.lagrangian import LagrangianSpec, SymbolicModel

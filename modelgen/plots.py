@@ -10,9 +10,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .atomic import atomic_file  # noqa: E402
+from .process.atomic import atomic_file  # noqa: E402
 from .measures import coordinate_indices, mesh_indices  # noqa: E402
-from .timings import timed  # noqa: E402
+from .process.timings import timed  # noqa: E402
 
 
 def _save(fig, path: str | Path) -> Path:

@@ -14,7 +14,7 @@ from typing import Callable
 
 import numpy as np
 
-from .errors import SolveError
+from .process.errors import SolveError
 from .measures import Band, contact_regime, coordinate_indices, mesh_indices, multivalued_bands
 from .numeric.casadi_model import CasadiModel
 from .pipeline import Model

@@ -10,7 +10,7 @@ arguments; a script builds one directly::
 
     from modelgen import load_model
     from modelgen.analyses.hb import frequency_response
-    from modelgen.results import response_data
+    from modelgen.records.results import response_data
     from modelgen.runner import Run, RunSettings, continuation_partial
 
     model = load_model("duffing")
@@ -35,13 +35,13 @@ from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from . import interrupt
-from .errors import ModelgenError
+from .process import interrupt
+from .process.errors import ModelgenError
 
 if TYPE_CHECKING:
     from .pipeline import Model
-    from .progress import ProgressBar
-    from .results import StoredResult
+    from .process.progress import ProgressBar
+    from .records.results import StoredResult
     from .solvers.continuation import Branch
 
 PLOT_SUFFIXES = (".png", ".pdf", ".svg")
@@ -55,7 +55,7 @@ def check_suffix(path: str | None, suffixes: tuple[str, ...], option: str) -> No
 
 def emit(data: dict, text: str, as_json: bool) -> None:
     """Print the result: ``data`` as JSON with the timings so far, or ``text``."""
-    from .timings import WATCH, part
+    from .process.timings import WATCH, part
 
     with part("output"):
         if as_json:
@@ -143,14 +143,14 @@ class Run:
 
     def record(self) -> dict[str, Any]:
         """What makes the result what it is: the models (equations, every parameter) and the solver settings."""
-        from .provenance import model_record
+        from .records.provenance import model_record
 
         settings = {"command": self.settings.command, **self.settings.settings}
         return {"models": [model_record(m, self.settings.reference) for m in self.models], "settings": settings}
 
     def provenance(self, kernel=None) -> dict[str, Any]:
         """The provenance record of the result (``kernel``: the compiled kernel it ran on, if any)."""
-        from .provenance import provenance
+        from .records.provenance import provenance
 
         record = self.record()
         argv = None if self.settings.argv is None else list(self.settings.argv)
@@ -164,8 +164,8 @@ class Run:
         """The file to resume from, read and checked against this run (None without one)."""
         if not self.settings.resume:
             return None
-        from .resume import check_resumable
-        from .results import read_result
+        from .records.resume import check_resumable
+        from .records.results import read_result
 
         stored = read_result(self.settings.resume)
         check_resumable(stored, self.record())
@@ -173,7 +173,7 @@ class Run:
 
     def continuation_branches(self) -> list[tuple[int, Branch]]:
         """(nu, solver branch) of every branch of the stored continuation to go on from (none without one)."""
-        from .resume import continuation_branches
+        from .records.resume import continuation_branches
 
         return continuation_branches(self.stored) if self.stored else []
 
@@ -185,7 +185,7 @@ class Run:
 
     def bar(self, label: str, describe: Callable[[float], str] | None = None) -> ProgressBar:
         """A progress bar (sweeps, maps), shown unless quiet."""
-        from .progress import ProgressBar
+        from .process.progress import ProgressBar
 
         return ProgressBar(label, enabled=not self.quiet, stream=self.stream, describe=describe)
 
@@ -201,8 +201,8 @@ class Run:
     def write_json(self, data: dict, continuation: list | dict | None = None, timings: bool = False) -> str | None:
         """Write ``data`` (with its ``continuation`` record, the timings so far if asked) to :attr:`destination`;
         sets and returns ``data["out"]`` (None: nowhere to write)."""
-        from .results import write_json
-        from .timings import WATCH, part
+        from .records.results import write_json
+        from .process.timings import WATCH, part
 
         out = self.destination
         if not out:

@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt
 from modelgen import load_model
 from modelgen.analyses.boundary import boundary
 from modelgen.analyses.maps import GridAxis, MapSettings, parameter_map
-from modelgen.results import boundary_data
+from modelgen.records.results import boundary_data
 
 STUDIES = {"kappa": (0.1, 0.3), "zeta": (0.02, 0.08)}
 

@@ -14,7 +14,7 @@ from modelgen.analyses.shooting import shooting_response
 from modelgen.plots import plot_response
 from modelgen.solvers.integrate import IntegrationSettings
 from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
-from modelgen.results import response_data
+from modelgen.records.results import response_data
 
 
 def main() -> None:

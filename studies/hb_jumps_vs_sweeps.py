@@ -19,7 +19,7 @@ from modelgen.analyses.hb import frequency_response
 from modelgen.plots import plot_response
 from modelgen.solvers.integrate import IntegrationSettings
 from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
-from modelgen.results import response_data, sweep_data
+from modelgen.records.results import response_data, sweep_data
 
 
 def main() -> None:

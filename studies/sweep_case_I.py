@@ -12,10 +12,10 @@ from common import arguments
 
 from modelgen import load_model
 from modelgen.plots import plot_sweep
-from modelgen.progress import ProgressBar
+from modelgen.process.progress import ProgressBar
 from modelgen.solvers.integrate import IntegrationSettings
 from modelgen.analyses.sweep import frequency_grid, sweep_frequencies
-from modelgen.results import write_sweep
+from modelgen.records.results import write_sweep
 
 
 def main() -> None:

@@ -9,7 +9,7 @@ import pytest
 from modelgen import load_model
 from modelgen.analyses.hb import harmonic_balance, starting_guess
 from modelgen.analyses.shooting import shooting_for
-from modelgen.errors import SolveError
+from modelgen.process.errors import SolveError
 from modelgen.solvers.accuracy import HBAccuracy, ShootingAccuracy
 from modelgen.solvers.hb import HBProblem, basis
 from modelgen.solvers.shooting import ShootingProblem

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from modelgen.errors import ModelDefinitionError
+from modelgen.process.errors import ModelDefinitionError
 from modelgen.symbolic.blocks import block_inverse
 
 

@@ -12,7 +12,7 @@ from modelgen.analyses.boundary import boundary
 from modelgen.analyses.hb import frequency_response
 from modelgen.analyses.shooting import shooting_response
 from modelgen.cli import main
-from modelgen.errors import ModelgenError
+from modelgen.process.errors import ModelgenError
 
 
 @pytest.fixture(scope="module")

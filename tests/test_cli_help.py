@@ -9,7 +9,7 @@ import re
 import pytest
 
 from modelgen.cli import build_parser, main
-from modelgen.errors import ModelgenError
+from modelgen.process.errors import ModelgenError
 from modelgen.solvers.hb import default_samples
 
 # "(default 200)", "(default: 1e-09)", "default 10)": a stated literal default

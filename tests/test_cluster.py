@@ -19,7 +19,7 @@ from modelgen.analyses import maps
 from modelgen.analyses.maps import MapSettings, parameter_map, parse_grid
 from modelgen.cli import main
 from modelgen.cluster import local_versions, version_mismatch
-from modelgen.errors import ModelgenError
+from modelgen.process.errors import ModelgenError
 
 pytestmark = pytest.mark.heavy  # every test runs the compiled kernel on Dask workers
 
@@ -232,7 +232,7 @@ def test_a_payload_carries_the_file_and_needs_it_no_more(tmp_path, monkeypatch, 
     import pickle
 
     from modelgen.analyses.model_payload import payload_for
-    from modelgen.errors import ModelDefinitionError
+    from modelgen.process.errors import ModelDefinitionError
     from modelgen.pipeline import resolve_definition
 
     path = tmp_path / "my_pair.toml"
@@ -259,7 +259,7 @@ def test_a_scheduler_that_goes_away_keeps_the_finished_points_and_the_map_resume
     """The scheduler is killed after the first point: one line says so, the file is partial; --resume on a
     local cluster computes the rest, and the result is the uninterrupted map's."""
     cluster = _Remote(tmp_path, Path(os.environ["MODELGEN_CACHE_DIR"]))  # the client's cache: no derivation
-    from modelgen import progress as progress_module
+    from modelgen.process import progress as progress_module
 
     real = progress_module.ProgressBar.__call__
     calls = []

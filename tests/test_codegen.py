@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from modelgen.errors import BuildError
+from modelgen.process.errors import BuildError
 from modelgen.numeric import codegen
 from modelgen.numeric.casadi_model import all_function_names, build_casadi_model
 from modelgen.numeric.codegen import (

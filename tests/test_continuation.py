@@ -8,7 +8,7 @@ import pytest
 from scipy.optimize import brentq
 
 from modelgen import load_model
-from modelgen.errors import SolveError
+from modelgen.process.errors import SolveError
 from modelgen.analyses.hb import frequency_response, harmonic_balance
 from modelgen.analyses.shooting import shooting_response
 from modelgen.solvers.continuation import Settings, continue_branch

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from modelgen.errors import ModelDefinitionError
+from modelgen.process.errors import ModelDefinitionError
 from modelgen.pipeline import load_model
 from modelgen.symbolic.derive import derive, topology_to_lagrangian
 from modelgen.symbolic.functions import Backlash, BacklashEnergy, Contact, NUMPY_MODULE

@@ -18,7 +18,7 @@ import pytest
 from modelgen.analyses.hb import frequency_response, harmonic_balance
 from modelgen.analyses.shooting import shooting_response
 from modelgen.cli import main
-from modelgen.errors import ModelDefinitionError
+from modelgen.process.errors import ModelDefinitionError
 from modelgen.pipeline import load_model
 from modelgen.solvers.hb import basis
 from modelgen.solvers.integrate import settle

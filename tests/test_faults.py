@@ -209,7 +209,7 @@ MAP = ["map", "duffing", "--grid", "gamma=0.05:0.3:10", "--fmin", "0.1", "--fmax
 @needs_compiler
 def test_map_interrupted_at_a_random_moment_keeps_its_finished_grid_points(tmp_path):
     from modelgen.analyses.maps import MapSettings, map_tasks, parse_grid, run_task
-    from modelgen.results import read_result
+    from modelgen.records.results import read_result
 
     nc, table = tmp_path / "map.nc", tmp_path / "map.csv"
     code, out, err, k = interrupted_at_random([*MAP, "--out", str(nc), "--csv", str(table)], tmp_path,

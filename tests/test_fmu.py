@@ -26,7 +26,7 @@ from fmpy.validation import validate_fmu  # noqa: E402
 
 from modelgen.analyses.steady import simulate  # noqa: E402
 from modelgen.cli import main  # noqa: E402
-from modelgen.errors import BuildError, ModelgenError  # noqa: E402
+from modelgen.process.errors import BuildError, ModelgenError  # noqa: E402
 from modelgen.fmu import export_fmu  # noqa: E402
 from modelgen.measures import mesh_indices  # noqa: E402
 from modelgen.pipeline import load_model  # noqa: E402

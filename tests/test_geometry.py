@@ -17,7 +17,7 @@ import scipy.linalg
 import sympy as sp
 
 from modelgen.analyses.linear import modes
-from modelgen.errors import ModelDefinitionError
+from modelgen.process.errors import ModelDefinitionError
 from modelgen.pipeline import Model, definition_from_lagrangian, load_model
 from modelgen.symbolic.derive import topology_to_lagrangian
 from modelgen.symbolic.models import numeric_symbols

@@ -8,7 +8,7 @@ import pytest
 from scipy.optimize import fsolve
 
 from modelgen import load_model
-from modelgen.errors import SolveError
+from modelgen.process.errors import SolveError
 from modelgen.analyses.hb import frequency_response, harmonic_balance, parameter_response
 from modelgen.analyses.shooting import shooting_response
 from modelgen.solvers.hb import HBProblem

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from modelgen import load_model
-from modelgen.errors import SolveError
+from modelgen.process.errors import SolveError
 from modelgen.numeric.codegen import find_compiler
 from modelgen.solvers.integrate import IntegrationError, advance, integrate_adaptive, record, sweep
 from modelgen.solvers.rk4 import build_period_maps, compile_period_maps

@@ -11,7 +11,7 @@ import signal
 
 import pytest
 
-from modelgen import interrupt
+from modelgen.process import interrupt
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])

@@ -16,7 +16,7 @@ from modelgen.analyses import maps
 from modelgen.analyses.boundary import boundary
 from modelgen.analyses.maps import GridAxis, MapSettings, parameter_map, parse_grid
 from modelgen.cli import main
-from modelgen.errors import ModelgenError
+from modelgen.process.errors import ModelgenError
 
 SETTINGS = MapSettings(1300, 1500, method="shoot")
 
@@ -162,7 +162,7 @@ def test_a_map_interrupted_by_sigint_resumes_to_the_uninterrupted_result(tmp_pat
     import os
     import signal
 
-    from modelgen import progress as progress_module
+    from modelgen.process import progress as progress_module
 
     real = progress_module.ProgressBar.__call__
     seen = []

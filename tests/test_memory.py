@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from modelgen import memory
-from modelgen.errors import SolveError
+from modelgen.process import memory
+from modelgen.process.errors import SolveError
 from modelgen.solvers import hb, shooting
 
 REPO = Path(__file__).resolve().parents[1]
@@ -26,7 +26,7 @@ def test_available_memory_is_positive_and_follows_an_address_space_limit():
     available = memory.available_bytes()
     assert 10**8 < available < 10**15
     script = ("import resource; resource.setrlimit(resource.RLIMIT_AS, (2 * 10**9, resource.RLIM_INFINITY));"
-              "from modelgen.memory import available_bytes; print(available_bytes())")
+              "from modelgen.process.memory import available_bytes; print(available_bytes())")
     limited = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=REPO,
                              env={"PYTHONPATH": str(REPO)}, timeout=60)
     assert limited.returncode == 0, limited.stderr

@@ -14,7 +14,7 @@ import scipy.linalg
 import sympy as sp
 
 from modelgen.analyses.linear import modes
-from modelgen.errors import ModelDefinitionError
+from modelgen.process.errors import ModelDefinitionError
 from modelgen.pipeline import load_model
 from modelgen.symbolic.meshing import mesh_harmonics
 from modelgen.symbolic.models import two_stage_topology

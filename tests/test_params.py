@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from modelgen.errors import ModelgenError, ParameterError
+from modelgen.process.errors import ModelgenError, ParameterError
 from modelgen.analyses.linear import natural_modes, static_equilibrium
 from modelgen.numeric.codegen import virtual_machine
 from modelgen.params import (

@@ -24,7 +24,7 @@ import sympy as sp
 
 from modelgen.analyses.linear import modes
 from modelgen.cli import main
-from modelgen.errors import ModelDefinitionError
+from modelgen.process.errors import ModelDefinitionError
 from modelgen.pipeline import definition_from_lagrangian, load_model, Model
 from modelgen.reporting import modes_data
 from modelgen.symbolic.derive import topology_to_lagrangian

@@ -18,8 +18,8 @@ import modelgen
 from modelgen.cli import main
 from modelgen.numeric.codegen import COMPILE_FLAGS, compiler_identity, find_compiler
 from modelgen.pipeline import load_model
-from modelgen.provenance import differences, equations_hash
-from modelgen.results import read_result
+from modelgen.records.provenance import differences, equations_hash
+from modelgen.records.results import read_result
 
 REPO = Path(__file__).resolve().parents[1]
 PENDULUM = str(REPO / "modelgen" / "examples" / "pendulum_lagrangian.py")
@@ -111,7 +111,7 @@ def test_results_made_differently_are_told_apart(tmp_path, capsys):
 def test_a_python_model_is_identified_by_its_derivation_key(tmp_path):
     """A .py model is keyed by its file's content (and what it imports from modelgen), like a built-in by its
     name: fresh processes at other parameter values give the same key, another model another one."""
-    script = ("import sys; from modelgen.pipeline import load_model; from modelgen.provenance import equations_hash;"
+    script = ("import sys; from modelgen.pipeline import load_model; from modelgen.records.provenance import equations_hash;"
               f"print(*equations_hash(load_model({PENDULUM!r}, dict(F=float(sys.argv[1])))))")
     runs = [subprocess.run([sys.executable, "-c", script, f], capture_output=True, text=True, cwd=REPO,
                            env={"PYTHONPATH": str(REPO), "PATH": "", "MODELGEN_CACHE_DIR": str(tmp_path)},

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from modelgen.errors import ModelgenError
+from modelgen.process.errors import ModelgenError
 from modelgen.solvers.continuation import Settings, continue_branch
 from modelgen.solvers.records import branch_from_record, branch_record
 

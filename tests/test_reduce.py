@@ -463,7 +463,7 @@ def _reduce_user_spec(spec):
 
 
 def _one_line_definition_error(spec) -> str:
-    from modelgen.errors import ModelDefinitionError
+    from modelgen.process.errors import ModelDefinitionError
 
     with pytest.raises(ModelDefinitionError) as excinfo:
         _reduce_user_spec(spec).reduced

@@ -11,9 +11,10 @@ import signal
 
 import pytest
 
-from modelgen import ModelgenError, interrupt, load_model
+from modelgen import ModelgenError, load_model
 from modelgen.analyses.hb import frequency_response
-from modelgen.results import response_data
+from modelgen.process import interrupt
+from modelgen.records.results import response_data
 from modelgen.runner import Run, RunSettings, check_suffix, continuation_partial, emit
 
 SETTINGS = {"omega_min": 0.8, "omega_max": 1.2, "harmonics": 3}

@@ -8,7 +8,7 @@ import pytest
 from scipy.optimize import brentq
 
 from modelgen import load_model
-from modelgen.errors import SolveError
+from modelgen.process.errors import SolveError
 from modelgen.analyses.hb import frequency_response
 from modelgen.analyses.shooting import shooting_for, shooting_response
 from modelgen.solvers.integrate import advance, integrate_adaptive

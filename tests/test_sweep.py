@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 
 from modelgen import load_model
 from modelgen.cli import main
-from modelgen.errors import SolveError
+from modelgen.process.errors import SolveError
 from modelgen.numeric.codegen import NO_COMPILER
 from modelgen.solvers.integrate import IntegrationSettings
 from modelgen.analyses.steady import simulate

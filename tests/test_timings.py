@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from modelgen import timings
+from modelgen.process import timings
 from modelgen.cli import main
 
 

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from modelgen.errors import ConversionError
+from modelgen.process.errors import ConversionError
 from modelgen.numeric.to_casadi import SympyToCasadi
 from modelgen.symbolic.functions import NUMPY_MODULE, Backlash, BacklashEnergy, Contact
 

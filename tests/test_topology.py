@@ -17,7 +17,7 @@ import scipy.linalg
 import sympy as sp
 
 import modelgen
-from modelgen.errors import ModelDefinitionError, ModelgenError
+from modelgen.process.errors import ModelDefinitionError, ModelgenError
 from modelgen.analyses.linear import natural_modes, static_equilibrium
 from modelgen.numeric.codegen import virtual_machine
 from modelgen.pipeline import load_model

@@ -17,7 +17,7 @@ import sympy as sp
 
 from modelgen.analyses.hb import frequency_response
 from modelgen.cli import main
-from modelgen.errors import ModelDefinitionError
+from modelgen.process.errors import ModelDefinitionError
 from modelgen.pipeline import load_model
 from modelgen.symbolic.derive import OMEGA, TIME, derive
 from modelgen.symbolic.functions import Backlash, BacklashEnergy, Contact, NUMPY_MODULE, Stop

@@ -6,7 +6,7 @@ from importlib.metadata import version
 
 import pytest
 
-from modelgen.versions import installed_version
+from modelgen.process.versions import installed_version
 
 
 @pytest.mark.parametrize("package", ["casadi", "numpy", "sympy", "threadpoolctl"])

@@ -12,7 +12,7 @@ parametric-resonance tongue. The multi-valued band at each parameter value is
 read off the fold curves: the fold frequencies there, sorted, bound the band
 in pairs (the band lies between the two folds of one jump).
 
-A signal (see :mod:`modelgen.interrupt`) stops a boundary at the next
+A signal (see :mod:`modelgen.process.interrupt`) stops a boundary at the next
 continuation point: the frequency responses and curves finished so far are
 kept, with a record (:meth:`BoundaryResult.resume_record`) that
 ``resume=`` goes on from. A resumed boundary replays the same decisions: a
@@ -29,8 +29,8 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .. import interrupt
-from ..errors import ModelgenError, SolveError
+from ..process import interrupt
+from ..process.errors import ModelgenError, SolveError
 from ..pipeline import Model
 from ..responses import FrequencyResponse
 from ..solvers.bifurcation import BifurcationCurve

@@ -7,7 +7,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..errors import SolveError
+from ..process.errors import SolveError
 from ..pipeline import Model
 from ..responses import FrequencyResponse, OrbitMeasures, package_branch
 from ..solvers.continuation import DEFAULT_DS_MAX, Branch, Settings, continue_branch

@@ -26,7 +26,7 @@ from typing import Mapping
 import numpy as np
 
 from ..equilibrium import StaticResult, coordinate_outputs, split, static_equilibrium
-from ..errors import SolveError
+from ..process.errors import SolveError
 from ..numeric.codegen import LoadedModel, virtual_machine
 from ..numeric.linear_cache import Body, LinearInfo, ModeMaps, linear_info
 from ..pipeline import Model

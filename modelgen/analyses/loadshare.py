@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
-from .. import interrupt
+from ..process import interrupt
 from ..numeric.casadi_model import CasadiModel
 from ..params import Value
 from ..pipeline import load_model

@@ -19,7 +19,7 @@ map does not depend on the number of workers. Results go to an
 ``xarray.Dataset`` (coordinates: the grid parameters) written as NetCDF, and
 to a flat CSV, both with their provenance.
 
-A signal (see :mod:`modelgen.interrupt`) stops the map after the task that
+A signal (see :mod:`modelgen.process.interrupt`) stops the map after the task that
 finishes next: the unfinished tasks are cancelled and recorded as "not run",
 the finished ones kept; a scheduler that goes away ends the map the same way.
 Local workers ignore SIGINT, so Ctrl-C, which a terminal sends to every
@@ -39,13 +39,13 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from .. import interrupt
-from ..atomic import atomic_file
-from ..errors import ModelgenError, SolveError
+from ..process import interrupt
+from ..process.atomic import atomic_file
+from ..process.errors import ModelgenError, SolveError
 from ..measures import REGIMES
 from ..params import Value
 from ..cluster import check_workers, connect, local_versions, version_mismatch
-from ..results import write_rows
+from ..records.results import write_rows
 from .model_payload import ModelPayload, payload_for, prepare
 
 METHODS = ("hb", "shoot", "sweep")
@@ -662,7 +662,7 @@ def _close(client, cluster) -> None:
 def check_memory(model, settings: MapSettings, concurrent: int) -> None:
     """Refuse up front a map whose tasks cannot fit in memory: one alone, or ``concurrent`` of them at once
     (one per local worker)."""
-    from ..memory import format_bytes, require
+    from ..process.memory import format_bytes, require
     from ..solvers import hb, shooting
 
     casadi = model.casadi

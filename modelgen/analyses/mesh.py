@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..process.errors import ParameterError
 
 
 @dataclass(frozen=True)

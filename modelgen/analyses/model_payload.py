@@ -29,7 +29,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Mapping
 
-from ..errors import ModelDefinitionError
+from ..process.errors import ModelDefinitionError
 from ..params import Value, load_parameter_file
 
 if TYPE_CHECKING:
@@ -80,7 +80,7 @@ class ModelPayload:
         return Model(definition, definition.table.resolve({**self.parameters, **(overrides or {})}))
 
     def _materialise(self) -> Path:
-        from ..atomic import atomic_write
+        from ..process.atomic import atomic_write
         from ..numeric.codegen import cache_dir
 
         path = cache_dir() / "payloads" / self.digest[:24] / self.filename

@@ -11,8 +11,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ..errors import SolveError
-from ..memory import format_bytes
+from ..process.errors import SolveError
+from ..process.memory import format_bytes
 from ..pipeline import Model
 from ..responses import FrequencyResponse, OrbitMeasures, package_branch
 from ..solvers.continuation import DEFAULT_DS_MAX, Branch, Settings, continue_branch

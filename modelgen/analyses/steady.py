@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..equilibrium import StaticResult
-from ..errors import SolveError
+from ..process.errors import SolveError
 from ..measures import DYNAMIC_FACTOR_DEFINITION, ResponseSummary, summarize
 from ..pipeline import Model
 from ..solvers.integrate import IntegrationError, IntegrationSettings, Trajectory, record

@@ -8,7 +8,7 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import SolveError
+from ..process.errors import SolveError
 from ..measures import Band, Jump, coordinate_indices, detect_jumps, hysteresis_bands
 from ..pipeline import Model
 from ..solvers.integrate import IntegrationSettings, SweepBranch, sweep, sweep_both
@@ -108,7 +108,7 @@ def sweep_frequencies(model: Model, f_hz: Sequence[float], direction: str = "bot
     """Frequency response by sweeping up, down or both, carrying the state along.
 
     ``resume``: the branches of an interrupted sweep with the same arguments (see
-    :func:`modelgen.resume.sweep_branches`); an interrupted one goes on from its last finished frequency and
+    :func:`modelgen.records.resume.sweep_branches`); an interrupted one goes on from its last finished frequency and
     state, the others are kept as they are.
     """
     if direction not in ("up", "down", "both"):

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from ..atomic import atomic_file
-from ..errors import BuildError, ModelgenError
+from ..process.atomic import atomic_file
+from ..process.errors import BuildError, ModelgenError
 from ..numeric.codegen import LARGE_UNIT, find_compiler, run_compiler
 from .description import guid, model_description
 from .sources import FmuSources, generate_sources, with_guid

@@ -16,7 +16,7 @@ from typing import Mapping
 import numpy as np
 
 from ..equilibrium import coordinate_outputs
-from ..errors import BuildError
+from ..process.errors import BuildError
 from ..numeric.codegen import generate_c
 from ..numeric.kernel import SEPARATE_UNITS, build_kernel_functions, kernel_prefix, kernel_source
 from .variables import FIXED, FIXED_INTEGER, FIXED_STRING, FmuLayout

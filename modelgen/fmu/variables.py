@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from ..errors import BuildError
+from ..process.errors import BuildError
 
 # roles of Real variables on the C side (fmu.c): what the value reference reads or writes
 STATE, DERIVATIVE, OUTPUT, PARAMETER, FREQUENCY, CALCULATED, FIXED, STATIC_FORCE = range(8)

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping
 
-from ..errors import ParameterError
+from ..process.errors import ParameterError
 from ..params import Parameter, ParameterTable, ParameterValues, Value, nonnegative, positive
 
 MAX_TERMS = 10  # Fourier terms a geometry-defined stiffness wave can have (modelgen.gears.stiffness.MAX_TERMS)

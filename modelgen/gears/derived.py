@@ -14,7 +14,7 @@ import functools
 import math
 from dataclasses import dataclass
 
-from ..errors import ParameterError
+from ..process.errors import ParameterError
 from ..params import ParameterValues
 from .binding import MAX_TERMS, Binding
 from .geometry import GearPairGeometry, GearPairInput, GeometryError, pair_geometry

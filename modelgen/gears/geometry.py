@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..errors import ParameterError
+from ..process.errors import ParameterError
 
 
 class GeometryError(ParameterError):

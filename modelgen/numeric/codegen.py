@@ -32,9 +32,9 @@ from typing import TYPE_CHECKING, Callable, Iterator, Mapping, Sequence, TypeVar
 
 import numpy as np
 
-from ..atomic import atomic_write
-from ..errors import BuildError
-from ..versions import installed_version
+from ..process.atomic import atomic_write
+from ..process.errors import BuildError
+from ..process.versions import installed_version
 from .casadi_model import CasadiModel, all_function_names
 
 if TYPE_CHECKING:  # CasADi generates and loads code; finding a library compiled before needs none of it

@@ -44,7 +44,7 @@ from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
 
-from ..errors import BuildError, SolveError
+from ..process.errors import BuildError, SolveError
 from .casadi_model import CasadiModel
 from .codegen import TEMPLATE_DIR, cached_library, compile_source, compiler_or_warn, generate_c, load_or_rebuild
 from .roots import illinois_update, secant

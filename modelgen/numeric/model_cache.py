@@ -23,8 +23,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Callable, Iterator, Mapping
 
 from .casadi_model import CasadiModel, OutputInfo
-from ..atomic import atomic_write
-from ..versions import installed_version
+from ..process.atomic import atomic_write
+from ..process.versions import installed_version
 from .codegen import cache_dir
 
 if TYPE_CHECKING:

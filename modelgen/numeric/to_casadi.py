@@ -14,7 +14,7 @@ import sympy as sp
 from sympy.core.function import AppliedUndef
 from sympy.logic.boolalg import BooleanFalse, BooleanTrue
 
-from ..errors import ConversionError
+from ..process.errors import ConversionError
 from ..symbolic.functions import Backlash, BacklashEnergy, Contact, Stop, StopEnergy
 
 

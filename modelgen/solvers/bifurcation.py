@@ -41,7 +41,7 @@ from typing import Protocol
 
 import numpy as np
 
-from ..errors import SolveError
+from ..process.errors import SolveError
 
 
 class TwoParameterProblem(Protocol):

@@ -33,8 +33,8 @@ from typing import Callable, Protocol
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from .. import interrupt
-from ..errors import SolveError
+from ..process import interrupt
+from ..process.errors import SolveError
 from .lapack import LU
 from ..numeric.roots import illinois_update, secant
 

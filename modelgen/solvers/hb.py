@@ -51,8 +51,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..errors import SolveError
-from ..memory import format_bytes, require
+from ..process.errors import SolveError
+from ..process.memory import format_bytes, require
 from ..numeric.kernel import (BATCH_FWD, BATCH_JAC, BATCH_RHS, BATCH_RHS_MODE, BATCH_SWITCH,
                               BATCH_SWITCH_JAC, Kernel, OnKernel)
 from .stability import hill_exponents, multipliers_from_exponents
@@ -147,7 +147,7 @@ def varying_entries(model) -> int:
 def check_memory(n_dof: int, H: int, N: int, n_switches: int = 0, stability: str = "monodromy",
                  varying: int | None = None) -> None:
     """Refuse, before anything is allocated, a discretisation that cannot fit in the machine's memory."""
-    from ..memory import available_bytes
+    from ..process.memory import available_bytes
 
     def estimate(h: int, nodes: int) -> int:
         return memory_estimate(n_dof, h, nodes, n_switches, stability, varying)

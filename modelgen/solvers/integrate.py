@@ -14,8 +14,8 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from .. import interrupt
-from ..errors import SolveError
+from ..process import interrupt
+from ..process.errors import SolveError
 from ..numeric.codegen import LoadedModel
 from .rk4 import IntegrationError, PeriodMaps, check_steps
 

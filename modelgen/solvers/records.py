@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ModelgenError
+from ..process.errors import ModelgenError
 from .continuation import Branch, DriverState, Event, Point
 
 

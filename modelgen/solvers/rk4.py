@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SolveError
+from ..process.errors import SolveError
 from ..numeric.casadi_model import CasadiModel
 from ..numeric.kernel import (BATCH_OUTPUTS, Kernel, KernelError, OnKernel, PythonKernel, build_kernel_functions,
                              load_kernel)

@@ -25,8 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SolveError
-from ..memory import format_bytes, require
+from ..process.errors import SolveError
+from ..process.memory import format_bytes, require
 from ..numeric.kernel import Kernel, OnKernel
 from .rk4 import IntegrationError, check_steps
 

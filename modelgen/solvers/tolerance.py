@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from ..errors import SolveError
+from ..process.errors import SolveError
 
 # The default of ``--tol``: the largest a-posteriori error estimate (relative to the orbit's largest
 # coordinate) a branch may have at any point before its discretisation is refined. Events are far more

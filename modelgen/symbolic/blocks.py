@@ -17,7 +17,7 @@ import sympy as sp
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import maximum_bipartite_matching
 
-from ..errors import ModelDefinitionError
+from ..process.errors import ModelDefinitionError
 
 
 def block_inverse(matrix: sp.Matrix, simplify=sp.cancel) -> sp.Matrix:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..errors import ModelDefinitionError
+from ..process.errors import ModelDefinitionError
 from .functions import BacklashEnergy, Backlash, Contact
 from .geometry import Kinematics, Vector, dot, mesh_deflection, minus, planet_angle
 from .lagrangian import BodyCoordinates, LagrangianSpec, NamedExpr, Scaling, SymbolicModel, derive_lagrange

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from fractions import Fraction
 
-from ..errors import ModelDefinitionError
+from ..process.errors import ModelDefinitionError
 
 MAX_DENOMINATOR = 1000
 MAX_MULTIPLE = 10000

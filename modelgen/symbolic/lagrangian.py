@@ -11,7 +11,7 @@ from dataclasses import dataclass, field, replace
 
 import sympy as sp
 
-from ..errors import ModelDefinitionError
+from ..process.errors import ModelDefinitionError
 from .functions import NONSMOOTH_FUNCTIONS
 
 

@@ -33,7 +33,7 @@ from fractions import Fraction
 
 import sympy as sp
 
-from ..errors import ModelDefinitionError
+from ..process.errors import ModelDefinitionError
 from .topology import Mesh, Topology, numeric_value
 
 

@@ -34,7 +34,7 @@ import numpy as np
 import sympy as sp
 from sympy.core.relational import Relational
 
-from ..errors import ModelDefinitionError
+from ..process.errors import ModelDefinitionError
 from .functions import NUMPY_MODULE, Backlash, BacklashEnergy, Contact, Stop, StopEnergy
 
 NONSMOOTH_NODES = (sp.Piecewise, sp.Max, sp.Min, sp.Heaviside, sp.Abs, sp.sign)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..errors import ModelDefinitionError
+from ..process.errors import ModelDefinitionError
 from ..params import ParameterValues
 from .lagrangian import LagrangianSpec
 from .topology import Bearing, Gear, Mesh, Support, Topology, Torque

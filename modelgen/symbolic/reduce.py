@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from ..errors import ModelDefinitionError
+from ..process.errors import ModelDefinitionError
 from .blocks import block_inverse
 from .functions import NONSMOOTH_FUNCTIONS, NUMPY_MODULE
 from .lagrangian import NamedExpr, SymbolicModel

@@ -23,7 +23,7 @@ from typing import Literal
 
 import sympy as sp
 
-from ..errors import ModelDefinitionError
+from ..process.errors import ModelDefinitionError
 
 Hand = Literal["right", "left"]
 StiffnessModel = Literal["sine", "square", "fourier"]

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..catalog import ModelDefinition
-from ..errors import ModelDefinitionError, ParameterError
+from ..process.errors import ModelDefinitionError, ParameterError
 from ..params import Parameter, ParameterTable, ParameterValues, positive, read_toml
 from ..params import nonnegative as nonnegative_parameter
 

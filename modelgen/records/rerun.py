@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import ModelgenError
+from ..process.errors import ModelgenError
 from .provenance import differences
 from .results import read_result
 

@@ -14,14 +14,14 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .errors import ModelgenError
-from .measures import coordinate_indices
-from .pipeline import Model
+from ..process.errors import ModelgenError
+from ..measures import coordinate_indices
+from ..pipeline import Model
 from .provenance import differences
 from .results import StoredResult
-from .solvers.continuation import Branch
-from .solvers.integrate import SweepBranch, SweepPoint
-from .solvers.records import branch_from_record
+from ..solvers.continuation import Branch
+from ..solvers.integrate import SweepBranch, SweepPoint
+from ..solvers.records import branch_from_record
 
 
 def check_resumable(stored: StoredResult, now: dict[str, Any]) -> None:

@@ -18,10 +18,10 @@ import platform
 import sys
 from typing import TYPE_CHECKING, Any, Sequence
 
-from .versions import installed_version
+from ..process.versions import installed_version
 
 if TYPE_CHECKING:
-    from .pipeline import Model
+    from ..pipeline import Model
 
 # what differs between two runs of the same command without making their results differ
 CIRCUMSTANTIAL = ("created", "cwd", "command", "library", "resumed_from", "prepared")  # prepared: a map's times
@@ -48,7 +48,7 @@ def model_record(model: "Model", reference: str | None = None) -> dict[str, Any]
 
 def backend_record(kernel=None) -> dict[str, Any]:
     """The compiler, its version and flags of a compiled kernel, or the virtual machine."""
-    from .numeric.codegen import COMPILE_FLAGS, compiler_identity, find_compiler
+    from ..numeric.codegen import COMPILE_FLAGS, compiler_identity, find_compiler
 
     compiler = find_compiler()
     if kernel is None or kernel.backend != "c" or compiler is None:
@@ -60,7 +60,7 @@ def backend_record(kernel=None) -> dict[str, Any]:
 def provenance(models: Sequence[tuple["Model", str | None]], settings: dict[str, Any], kernel=None,
                command: Sequence[str] | None = None) -> dict[str, Any]:
     """The provenance record of one result: ``models`` as (model, reference as given) pairs."""
-    from . import __version__
+    from .. import __version__
 
     return {
         "modelgen_version": __version__,

@@ -1,7 +1,7 @@
 """Result files: JSON-ready dictionaries, CSV and NPZ writers and readers for simulations, sweeps, branches.
 
 Every file is written atomically and carries its provenance (see
-:mod:`modelgen.provenance`) and, if it is partial, why: JSON under
+:mod:`modelgen.records.provenance`) and, if it is partial, why: JSON under
 ``provenance`` and ``partial``, CSV in ``# provenance: {...}`` and
 ``# partial: ...`` header lines, NPZ as the arrays ``provenance`` (JSON text)
 and ``partial``. A sweep stores the scaled state at the end of each frequency
@@ -21,9 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from .atomic import atomic_file
-from .measures import DYNAMIC_FACTOR_DEFINITION
-from .errors import ModelgenError
+from ..process.atomic import atomic_file
+from ..measures import DYNAMIC_FACTOR_DEFINITION
+from ..process.errors import ModelgenError
 
 
 def simulation_data(result) -> dict:
