@@ -34,6 +34,7 @@ class StaticResult:
 
     @property
     def load_share(self) -> tuple[float, ...]:
+        """Each mesh's share of the summed static mesh forces (zeros if they sum to zero)."""
         total = sum(self.mesh_force_n)
         if total == 0:
             return tuple(0.0 for _ in self.mesh_force_n)
@@ -53,6 +54,7 @@ class StaticResult:
 
     @classmethod
     def from_data(cls, data: dict) -> "StaticResult":
+        """The result from :meth:`to_data`'s dictionary, the same numbers to the bit."""
         return cls(state_names=tuple(str(n) for n in data["state_names"]),
                    state=np.array(data["state"], dtype=float), length_scale=float(data["length_scale"]),
                    coordinates={str(k): float(v) for k, v in data["coordinates"].items()},

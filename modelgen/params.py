@@ -40,6 +40,7 @@ class Parameter:
 
     @property
     def structural(self) -> bool:
+        """Whether the parameter changes the equations' structure (not a real value)."""
         return self.kind != "real"
 
     def symbol(self) -> "sp.Symbol":
@@ -126,6 +127,7 @@ class ParameterValues:
         return parameter.default
 
     def is_set(self, name: str) -> bool:
+        """Whether ``name`` was given explicitly (not a default or inherited value)."""
         return name in self.explicit
 
     def symbol(self, name: str) -> "sp.Symbol":
@@ -173,9 +175,6 @@ class ParameterTable:
             raise ParameterError(
                 f"unknown parameter '{name}' for model '{self.model}' (known: {known})"
             ) from None
-
-    def by_symbol_name(self) -> Mapping[str, Parameter]:
-        return self._by_name
 
     def resolve(self, overrides: Mapping[str, Value] | None = None) -> ParameterValues:
         """Validate user overrides (and what inherits from them) and return the resolved values.

@@ -96,11 +96,13 @@ class Model:
 
     @cached_property
     def spec(self) -> LagrangianSpec:
+        """The Lagrangian specification built from the definition at these values."""
         with part("load"):
             return self.definition.build(self.values)
 
     @cached_property
     def symbolic(self) -> SymbolicModel:
+        """The derived equations of motion (SymPy, physical coordinates)."""
         from .symbolic.derive import derive
 
         with part("load"):
@@ -108,6 +110,7 @@ class Model:
 
     @cached_property
     def reduced(self) -> ReducedModel:
+        """The equations reduced to independent relative coordinates."""
         from .symbolic.reduce import reduce
 
         with part("load"):
@@ -141,6 +144,7 @@ class Model:
 
     @cached_property
     def casadi(self) -> CasadiModel:
+        """The CasADi functions of the reduced model (from the derived-model cache when there)."""
         return self._stage("casadi", lambda: build_casadi_model(self.reduced, self.name))
 
     @cached_property

@@ -44,40 +44,92 @@ def _has_own_docstring(obj: object) -> bool:
     return not (inspect.isclass(obj) and doc.startswith(f"{obj.__name__}("))
 
 
-def undocumented() -> set[tuple[str, str]]:
-    """(module, name) of every public module without a docstring and public function or class defined in one."""
-    missing = set()
-    for name in public_modules():
-        module = importlib.import_module(name)
-        if not (module.__doc__ or "").strip():
-            missing.add((name, "<module>"))
-        for attr, obj in vars(module).items():
-            if attr.startswith("_") or not (inspect.isfunction(obj) or inspect.isclass(obj)):
-                continue
-            if getattr(obj, "__module__", None) == name and not _has_own_docstring(obj):
-                missing.add((name, attr))
+def _method_doc(cls: type, name: str) -> str | None:
+    """The docstring of the method, property, class or static method ``name`` of ``cls``, or of the member of a
+    base class it overrides (as autodoc shows it)."""
+    for owner in cls.__mro__:
+        member = vars(owner).get(name)
+        if member is None:
+            continue
+        if isinstance(member, (classmethod, staticmethod)):
+            member = member.__func__
+        member = getattr(member, "fget", None) or getattr(member, "func", None) or member  # property, cached_property
+        if (member.__doc__ or "").strip():
+            return member.__doc__
+    return None
+
+
+def _undocumented_methods(cls: type) -> list[str]:
+    """Public methods, properties, class and static methods ``cls`` defines without a docstring (their own or
+    the overridden one's); a dataclass field with a callable default is not a method."""
+    fields = getattr(cls, "__dataclass_fields__", {})
+    missing = []
+    for name, member in vars(cls).items():
+        if name.startswith("_") or name in fields:
+            continue
+        if isinstance(member, (classmethod, staticmethod)):
+            member = member.__func__
+        member = getattr(member, "fget", None) or getattr(member, "func", None) or member
+        if inspect.isfunction(member) and not _method_doc(cls, name):
+            missing.append(f"{cls.__name__}.{name}")
     return missing
 
 
-def test_every_public_module_function_and_class_has_a_docstring():
-    missing = sorted(undocumented())
+def undocumented_in(module) -> set[str]:
+    """What a module lacks: ``<module>`` (its docstring), every public function and class defined in it without a
+    docstring, and every public method of those classes without one (``Class.method``)."""
+    missing = set() if (module.__doc__ or "").strip() else {"<module>"}
+    for attr, obj in vars(module).items():
+        if attr.startswith("_") or not (inspect.isfunction(obj) or inspect.isclass(obj)):
+            continue
+        if getattr(obj, "__module__", None) != module.__name__:
+            continue
+        if not _has_own_docstring(obj):
+            missing.add(attr)
+        if inspect.isclass(obj):
+            missing.update(_undocumented_methods(obj))
+    return missing
+
+
+# solvers/continuation.py is being edited elsewhere: its Protocol's two methods get their docstrings there (the
+# test below fails once they have them, so that this list is emptied)
+PENDING = {("modelgen.solvers.continuation", "Problem.residual"), ("modelgen.solvers.continuation", "Problem.jacobian")}
+
+
+def undocumented() -> set[tuple[str, str]]:
+    """(module, name) of every public module, function, class and method of one without a docstring."""
+    return {(name, attr) for name in public_modules() for attr in undocumented_in(importlib.import_module(name))}
+
+
+def test_every_public_module_function_class_and_method_has_a_docstring():
+    found = undocumented()
+    missing = sorted(found - PENDING)
     assert not missing, "no docstring: " + ", ".join(f"{m}.{n}" for m, n in missing)
+    assert PENDING <= found, f"documented now, remove from PENDING: {sorted(PENDING - found)}"
 
 
 def test_the_docstring_check_sees_a_missing_docstring(tmp_path, monkeypatch):
-    """The check itself: a module with an undocumented function and dataclass is reported, name by name."""
+    """The check itself: a module's undocumented function, dataclass, method, property and class method are
+    reported, name by name; an override of a documented method and a dataclass's callable field are not."""
     package = tmp_path / "modelgen_probe"
     package.mkdir()
     (package / "__init__.py").write_text('"""Probe."""\n')
     (package / "thing.py").write_text(
-        '"""A module."""\nfrom dataclasses import dataclass\n\n'
+        '"""A module."""\nfrom dataclasses import dataclass\nfrom functools import cached_property\n\n'
         'def documented():\n    """Yes."""\n\ndef bare():\n    pass\n\n'
-        '@dataclass\nclass Record:\n    x: int\n')
+        '@dataclass\nclass Record:\n    x: int\n    f: object = lambda: 0\n\n'
+        '    def bare_method(self):\n        pass\n\n'
+        '    def documented_method(self):\n        """Yes."""\n\n'
+        '    @property\n    def bare_property(self):\n        return 1\n\n'
+        '    @cached_property\n    def bare_cached(self):\n        return 1\n\n'
+        '    @classmethod\n    def bare_classmethod(cls):\n        pass\n\n'
+        '    def _private(self):\n        pass\n\n'
+        'class Child(Record):\n    """Documented."""\n\n'
+        '    def documented_method(self):\n        return 2\n')
     monkeypatch.syspath_prepend(str(tmp_path))
     module = importlib.import_module("modelgen_probe.thing")
-    flagged = {n for n, o in vars(module).items() if (inspect.isfunction(o) or inspect.isclass(o))
-               and o.__module__ == module.__name__ and not _has_own_docstring(o)}
-    assert flagged == {"bare", "Record"}
+    assert undocumented_in(module) == {"bare", "Record", "Record.bare_method", "Record.bare_property",
+                                       "Record.bare_cached", "Record.bare_classmethod"}
 
 
 def test_every_public_module_is_in_the_api_reference():

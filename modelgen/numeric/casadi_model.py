@@ -60,17 +60,21 @@ class CasadiModel:
 
     @property
     def n_states(self) -> int:
+        """Number of states (coordinates and their rates)."""
         return len(self.state_names)
 
     @property
     def n_dof(self) -> int:
+        """Number of independent coordinates (half the states)."""
         return len(self.state_names) // 2
 
     def function_name(self, role: str, form: str = "scaled") -> str:
+        """Name of the generated function of ``role`` (``rhs``, ``jac_x``, ...) in the ``scaled`` or ``si`` form."""
         suffix = "" if form == "scaled" else "_si"
         return f"{self.c_name}_{role}{suffix}"
 
     def function(self, role: str, form: str = "scaled") -> ca.Function:
+        """The CasADi function of ``role`` in the ``scaled`` or ``si`` form."""
         return self.functions[self.function_name(role, form)]
 
     def parameter_vector(self, omega: float, values: Mapping[str, float] | None = None) -> np.ndarray:
@@ -82,6 +86,7 @@ class CasadiModel:
         return p
 
     def output_index(self, name: str) -> int:
+        """Position of the output ``name`` in the outputs vector."""
         return [o.name for o in self.outputs].index(name)
 
 

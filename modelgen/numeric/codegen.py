@@ -53,9 +53,11 @@ class GeneratedSource:
 
     @property
     def source_name(self) -> str:
+        """File name of the generated C source (``<c_name>.c``)."""
         return f"{self.model.c_name}.c"
 
     def write(self, directory: str | Path) -> list[Path]:
+        """Write every file into ``directory`` (created if missing), atomically; returns their paths."""
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         written = []
@@ -453,12 +455,15 @@ class LoadedModel:
     functions: Mapping[str, ca.Function] = field(repr=False)
 
     def function(self, role: str, form: str = "scaled") -> ca.Function:
+        """The loaded function of ``role`` in the ``scaled`` or ``si`` form."""
         return self.functions[self.model.function_name(role, form)]
 
     def evaluate(self, role: str, t: float, x, p, form: str = "scaled") -> np.ndarray:
+        """Evaluate the function of ``role`` at time ``t``, state ``x`` and parameters ``p`` as a float array."""
         return np.array(self.function(role, form)(t, x, p), dtype=float)
 
     def scales(self, p) -> tuple[float, float]:
+        """(omega_h, L): the time and length scales at the parameter vector ``p``."""
         omega_h, length = np.array(self.functions[f"{self.model.c_name}_scales"](p), dtype=float).ravel()
         return float(omega_h), float(length)
 

@@ -77,10 +77,12 @@ class KernelFunctions:
 
     @property
     def n_coefficients(self) -> int:
+        """Number of coefficients c(p) hoisted out of the steps (the first output of ``coef``)."""
         return self.functions["coef"].size1_out(0)
 
     @property
     def n_mode_coefficients(self) -> int:
+        """Number of coefficients of the per-contact-mode functions (the second output of ``coef``)."""
         return self.functions["coef"].size1_out(1)
 
 
@@ -242,10 +244,12 @@ class OnKernel:
 
     @property
     def model(self) -> CasadiModel:
+        """The CasADi model the kernel was built from."""
         return self.kernel.model
 
     @property
     def backend(self) -> str:
+        """The kernel's backend: ``c`` (compiled) or ``vm`` (its Python twin on the CasADi virtual machine)."""
         return self.kernel.backend
 
 

@@ -63,6 +63,7 @@ class LinearInfo:
 
     @property
     def planetary(self) -> bool:
+        """Whether the model has planets (a carrier with planet bodies)."""
         return any(b.role == "planet" for b in self.bodies)
 
     def maps(self, values) -> ModeMaps:

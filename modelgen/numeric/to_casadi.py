@@ -125,6 +125,7 @@ class SympyToCasadi:
         return cached
 
     def vector(self, exprs) -> ca.SX:
+        """A column of the converted expressions (an empty 0 x 1 SX for none)."""
         return ca.vertcat(*[self(e) for e in exprs]) if len(exprs) else ca.SX(0, 1)
 
     def _convert(self, expr: sp.Basic) -> ca.SX:

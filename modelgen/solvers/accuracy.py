@@ -41,6 +41,7 @@ class Accuracy:
     tail: float | None = None      # HB: RMS amplitude of harmonic H over that of harmonics 1..H
 
     def as_dict(self) -> dict:
+        """The estimates that are known, as a dictionary for JSON."""
         return {k: v for k, v in {"error": self.error, "residual": self.residual, "tail": self.tail}.items()
                 if v is not None}
 

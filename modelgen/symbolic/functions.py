@@ -44,6 +44,7 @@ class Backlash(sp.Function):
 
     @classmethod
     def eval(cls, u, w):
+        """Without clearance (``w`` zero) the deflection itself; otherwise left unevaluated."""
         if w.is_zero:
             return u
         return None
@@ -84,11 +85,13 @@ class BacklashEnergy(sp.Function):
 
     @classmethod
     def eval(cls, u, w):
+        """Without clearance (``w`` zero) ``u**2 / 2``; otherwise left unevaluated."""
         if w.is_zero:
             return u**2 / 2
         return None
 
     def fdiff(self, argindex=1):
+        """The derivative in ``u``: :class:`Backlash`."""
         if argindex != 1:
             raise sp.ArgumentIndexError(self, argindex)
         return Backlash(*self.args)
@@ -127,12 +130,14 @@ class Contact(sp.Function):
 
     @classmethod
     def eval(cls, u, w):
+        """Without clearance (``w`` zero) always in contact (1); otherwise left unevaluated."""
         if w.is_zero:
             return sp.Integer(1)
         return None
 
     def fdiff(self, argindex=1):
         # Piecewise constant: its derivative vanishes almost everywhere.
+        """Zero: the indicator is piecewise constant."""
         return sp.Integer(0)
 
     def _latex(self, printer):
@@ -192,6 +197,7 @@ class StopEnergy(sp.Function):
     nargs = 2
 
     def fdiff(self, argindex=1):
+        """The derivative in ``u``: :class:`Stop`."""
         if argindex != 1:
             raise sp.ArgumentIndexError(self, argindex)
         return Stop(*self.args)

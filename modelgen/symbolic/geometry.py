@@ -81,6 +81,7 @@ class Kinematics:
     definitions: tuple[tuple[sp.Symbol, sp.Expr], ...]
 
     def position_angle(self, gear: Gear) -> sp.Expr:
+        """Angle of the gear's first lateral coordinate, or for a planet without them its position angle."""
         return self.basis[gear.name] if gear.name in self.lateral else planet_angle(gear)[0]
 
     def centre(self, name: str) -> Vector:
@@ -124,6 +125,7 @@ class Kinematics:
         return ((radial * sp.sin(alpha), towards_pitch), (s * sp.cos(alpha), towards_pitch + QUARTER_TURN))
 
     def moves_laterally(self, mesh: Mesh) -> bool:
+        """Whether either gear centre of ``mesh`` moves."""
         return bool(self.centre(mesh.gear_a) or self.centre(mesh.gear_b))
 
 

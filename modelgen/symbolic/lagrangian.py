@@ -59,6 +59,7 @@ class Scaling:
 
     @property
     def is_identity(self) -> bool:
+        """Whether time and length are unscaled."""
         return self.time_scale == 1 and self.length_scale == 1
 
 
@@ -129,6 +130,7 @@ class SymbolicModel:
 
     @property
     def name(self) -> str:
+        """The model's name (of its specification)."""
         return self.spec.name
 
     def equations(self) -> list[sp.Eq]:

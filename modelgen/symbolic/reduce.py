@@ -41,6 +41,7 @@ class Dependency:
     expression: sp.Expr
 
     def equation(self) -> str:
+        """The dependency as text, ``coordinate = expression``."""
         return f"{self.coordinate} = {sp.sstr(self.expression)}"
 
 
@@ -64,17 +65,21 @@ class ReducedModel:
 
     @property
     def spec(self):
+        """The Lagrangian specification of the model."""
         return self.symbolic.spec
 
     @property
     def name(self) -> str:
+        """The model's name."""
         return self.symbolic.name
 
     @property
     def state_names(self) -> tuple[str, ...]:
+        """Names of the independent coordinates."""
         return tuple(s.name for s in self.states)
 
     def dimension(self) -> int:
+        """Number of independent coordinates."""
         return len(self.states)
 
     def numeric_maps(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

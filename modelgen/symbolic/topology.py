@@ -59,6 +59,7 @@ class Gear:
 
     @property
     def is_planet(self) -> bool:
+        """Whether the gear is a planet (carried by a carrier)."""
         return self.carrier is not None
 
 
@@ -224,6 +225,7 @@ class Topology:
     forces: tuple[Force, ...] = ()
 
     def gear(self, name: str) -> Gear:
+        """The gear ``name`` (a one-line error if there is none)."""
         for gear in self.gears:
             if gear.name == name:
                 return gear
@@ -239,18 +241,21 @@ class Topology:
         return f"{prefix}_{element.name}"
 
     def axial_body_of(self, gear: str) -> AxialBody | None:
+        """The axial body holding ``gear``, if any."""
         for body in self.axial_bodies:
             if gear in body.gears:
                 return body
         return None
 
     def bearing_of(self, body: str) -> Bearing | None:
+        """The bearing of ``body``, if any."""
         for bearing in self.bearings:
             if bearing.body == body:
                 return bearing
         return None
 
     def planets_of(self, carrier: str) -> tuple[Gear, ...]:
+        """The planets of ``carrier``, in order."""
         return tuple(g for g in self.gears if g.carrier == carrier)
 
     def validate(self, values: dict[sp.Symbol, float]) -> None:
