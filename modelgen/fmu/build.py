@@ -19,7 +19,7 @@ from typing import Callable
 
 from ..process.atomic import atomic_file
 from ..process.errors import BuildError, ModelgenError
-from ..numeric.codegen import LARGE_UNIT, find_compiler, run_compiler
+from ..numeric.codegen import find_compiler, run_compiler, unit_flags
 from .description import guid, model_description
 from .sources import FmuSources, generate_sources, with_guid
 from .variables import DEFAULT_STEPS_PER_PERIOD, FmuLayout, build_layout
@@ -91,7 +91,7 @@ def compile_library(sources: FmuSources, identifier: str, directory: Path, compi
     import concurrent.futures
 
     def unit(name: str, obj: str) -> None:
-        flags = tuple("-O1" if f == "-O3" and len(sources.files[name]) > LARGE_UNIT else f for f in COMPILE_FLAGS)
+        flags = unit_flags(COMPILE_FLAGS, len(sources.files[name]))
         _run(compiler, [*flags, "-c", name, "-o", obj], str(directory), name)
 
     with concurrent.futures.ThreadPoolExecutor(min(len(objects), os.cpu_count() or 1)) as pool:

@@ -1,8 +1,8 @@
 """The C sources of an FMU: the model's integration kernel, the static equilibrium and the FMI 2.0 glue.
 
-The kernel's main unit is the one ``modelgen simulate`` compiles (:func:`modelgen.numeric.kernel.kernel_source`),
+The kernel's unit is the one ``modelgen simulate`` compiles (:func:`modelgen.numeric.kernel.kernel_source`),
 byte for byte: right-hand side, outputs, switching functions and the RK4 loop with the contact changes
-located (its step Jacobians, for shooting and continuation, are left out: an FMU does not call them). One more unit holds CasADi functions of the time-averaged model for the static equilibrium (the
+located (and the variational equations of shooting, which an FMU does not call). One more unit holds CasADi functions of the time-averaged model for the static equilibrium (the
 states start there, as ``simulate`` starts) and the FMI functions (``templates/fmi2.c``).
 """
 
@@ -18,7 +18,7 @@ import numpy as np
 from ..equilibrium import coordinate_outputs
 from ..process.errors import BuildError
 from ..numeric.codegen import generate_c
-from ..numeric.kernel import SEPARATE_UNITS, build_kernel_functions, kernel_prefix, kernel_source
+from ..numeric.kernel import build_kernel_functions, kernel_prefix, kernel_source
 from .variables import FIXED, FIXED_INTEGER, FIXED_STRING, FmuLayout
 
 HERE = Path(__file__).parent
@@ -97,15 +97,8 @@ def generate_sources(model, layout: FmuLayout, guid_text: str | None = None) -> 
     casadi = model.casadi
     kernel = build_kernel_functions(casadi)
     k = kernel_prefix(casadi)
-    units = kernel_source(kernel)
-    # the kernel's first unit as simulate compiles it; the others hold the step Jacobians (variational equations
-    # for shooting and continuation, most of a large model's code), which an FMU never calls
-    files: dict[str, bytes] = {f"{k}.c": units[0]}
+    files: dict[str, bytes] = {f"{k}.c": kernel_source(kernel)}  # as simulate compiles it
     names = [f"{k}.c"]
-    stubs = "\n".join(
-        f"int {kernel.functions[role].name()}(const casadi_real **arg, casadi_real **res, casadi_int *iw, "
-        f"casadi_real *w, int mem) {{ (void)arg; (void)res; (void)iw; (void)w; (void)mem; return 1; }}"
-        for role in SEPARATE_UNITS)
     prefix = f"{casadi.c_name}_fmu"
     functions, n_coords, n_mesh, has_half = _static_functions(model, prefix)
     functions.append(_renamed(kernel.functions["rhs"], f"{prefix}_rhs"))  # the kernel library has its cores only
@@ -126,7 +119,7 @@ def generate_sources(model, layout: FmuLayout, guid_text: str | None = None) -> 
         "@FIXED_REAL@": _c_list([repr(float(v.start)) for v in variables if v.role == FIXED]),
         "@FIXED_INTEGER@": _c_list([int(v.start) for v in variables if v.role == FIXED_INTEGER]),
         "@FIXED_STRING@": _c_list([v.start for v in variables if v.role == FIXED_STRING], quote=True),
-        "@F_START@": repr(float(layout.f_mesh_hz)), "@STUBS@": stubs, "@STEPS_START@": str(layout.steps_per_period),
+        "@F_START@": repr(float(layout.f_mesh_hz)), "@STEPS_START@": str(layout.steps_per_period),
     }
     text = TEMPLATE.read_text()
     for key, value in replacements.items():

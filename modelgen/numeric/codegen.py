@@ -369,7 +369,10 @@ def discard(library: Path) -> None:
                 path.unlink()
 
 
-LARGE_UNIT = 1_000_000  # bytes of C: beyond this a unit is compiled at -O1 (benchmarks/bench_compile.py)
+# bytes of C beyond which a unit is compiled at -O1: -O3 of a five-planet set's kernel (1.2 MB) takes about
+# 1.6 times as long as -O1 and makes a period of the variational equations 2.5 times faster
+# (benchmarks/bench_compile.py); CasADi functions of tens of thousands of instructions each take minutes at -O3
+LARGE_UNIT = 4_000_000
 
 
 def unit_flags(flags: tuple[str, ...], size: int) -> tuple[str, ...]:

@@ -16,10 +16,16 @@ call (``casadi.extract_parametric``).
 
 Functions generated (prefix ``<c_name>_k``):
 
-``coef(p) -> c``, ``coef_dir(p, dp) -> dc``
-    the hoisted coefficients and their derivative along dp;
-``step(s, x, ds, c, p) -> x+``, ``step_var(s, x, ds, c, p, dc, dp) -> (x+, A, b)``
-    one RK4 step, and with ``A = dx+/dx`` and ``b`` its derivative along (dp, dc);
+``coef(p) -> (c, cm, cs, csm)``, ``coef_dir(p, dp) -> (dcs, dcsm)``
+    the hoisted coefficients of the steps and of the stages, those of the stages' derivative along dp;
+``step(s, x, ds, c, p) -> x+``
+    one RK4 step;
+``stage_var(s, x, cs, p, dcs, dp) -> (g, g_x, g_dir)``
+    the phase-form right-hand side at one RK4 stage, its Jacobian (the nonzeros of one pattern shared
+    with the smooth-piece form ``stage_mode_var``) and its derivative along (dp, dcs): the loops carry the
+    sensitivities through the four stages of a step (see ``templates/kernel.c``), which costs the
+    Jacobian's nonzeros times the state count per stage instead of a symbolic step Jacobian, whose code
+    grows with the square of the state count and takes minutes to optimise for a planetary set;
 ``switch(x, p)``, ``switch_jac(x, p)``, ``switch_dir(x, p, dp)``
     the switching functions of the clearance laws (see ``CasadiModel.switch_names``);
 ``rhs``, ``jac``, ``fwd``, ``out`` (t, x, p, ...)
@@ -55,7 +61,7 @@ if TYPE_CHECKING:  # CasADi builds a kernel and runs the Python one; a compiled 
 BATCH_RHS, BATCH_JAC, BATCH_FWD, BATCH_OUTPUTS, BATCH_SWITCH, BATCH_SWITCH_JAC, BATCH_JAC_MODE, BATCH_RHS_MODE = range(8)
 # the functions compiled into the library; "rhs", "jac" and "fwd" (p as an argument) serve the Python kernel, the
 # library evaluates them as cores on coefficients computed once per call ("batch_coef")
-ROLES = ("coef", "coef_dir", "step", "step_var", "step_mode", "step_mode_var", "switch", "switch_jac", "switch_dir",
+ROLES = ("coef", "coef_dir", "step", "stage_var", "step_mode", "stage_mode_var", "switch", "switch_jac", "switch_dir",
          "batch_coef", "rhs_core", "jac_core", "fwd_core", "out", "rhs_mode", "jac_mode")
 
 
@@ -84,6 +90,20 @@ class KernelFunctions:
     def n_mode_coefficients(self) -> int:
         """Number of coefficients of the per-contact-mode functions (the second output of ``coef``)."""
         return self.functions["coef"].size1_out(1)
+
+    @property
+    def n_stage_coefficients(self) -> tuple[int, int]:
+        """Hoisted coefficients of the stage functions: the state-dependent and the smooth-piece form."""
+        return self.functions["coef"].size1_out(2), self.functions["coef"].size1_out(3)
+
+    @property
+    def stage_pattern(self) -> tuple[list[int], list[int]]:
+        """Rows and columns of the stage Jacobian's nonzeros, in the order the stage functions give them."""
+        return self.functions["stage_var"].sparsity_out(1).get_triplet()
+
+
+# (fraction of the step at which a stage is evaluated, its weight in the step) of the classical RK4
+RK4_STAGES = ((0.0, 1 / 6), (0.5, 1 / 3), (0.5, 1 / 3), (1.0, 1 / 6))
 
 
 def _rk4(g, s, x, ds):
@@ -120,15 +140,28 @@ def build_kernel_functions(model: CasadiModel) -> KernelFunctions:
     s, ds = ca.SX.sym("s"), ca.SX.sym("ds")
     x, p, dp, m = ca.SX.sym("x", n), ca.SX.sym("p", n_p), ca.SX.sym("dp", n_p), ca.SX.sym("m", n_sw)
 
-    # dx/ds = f(s / Omega, x, p) / Omega: a step on the state-dependent right-hand side, and one on a smooth piece
-    core, c, coef = _hoisted(_rk4(lambda s_, x_: rhs(s_ / p[0], x_, p) / p[0], s, x, ds), p)
-    core_m, cm, coef_m = _hoisted(_rk4(lambda s_, x_: rhs_mode(s_ / p[0], x_, p, m) / p[0], s, x, ds), p)
-    dc, dcm = ca.SX.sym("dc", c.numel()), ca.SX.sym("dcm", cm.numel())
+    # dx/ds = g(s, x) = f(s / Omega, x, p) / Omega: a step on the state-dependent right-hand side, and one on a
+    # smooth piece; the stages of both, each with its own hoisted coefficients, for the variational equations
+    def g(s_, x_):
+        return rhs(s_ / p[0], x_, p) / p[0]
+
+    def g_mode(s_, x_):
+        return rhs_mode(s_ / p[0], x_, p, m) / p[0]
+
+    core, c, coef = _hoisted(_rk4(g, s, x, ds), p)
+    core_m, cm, coef_m = _hoisted(_rk4(g_mode, s, x, ds), p)
+    stage, cs, coef_s = _hoisted(g(s, x), p)
+    stage_m, csm, coef_sm = _hoisted(g_mode(s, x), p)
+    dcs, dcsm = ca.SX.sym("dcs", cs.numel()), ca.SX.sym("dcsm", csm.numel())
+    pattern = ca.jacobian(stage, x).sparsity() + ca.jacobian(stage_m, x).sparsity()
 
     def variation(expr, coefficients, seed):
-        A = ca.densify(ca.jacobian(expr, x))
-        b = ca.jtimes(expr, p, dp) + (ca.jtimes(expr, coefficients, seed) if coefficients.numel() else 0)
-        return [ca.cse(expr), ca.cse(A), ca.cse(ca.densify(b))]
+        J = ca.project(ca.jacobian(expr, x), pattern)
+        direction = ca.jtimes(expr, p, dp) + (ca.jtimes(expr, coefficients, seed) if coefficients.numel() else 0)
+        return [ca.cse(ca.densify(expr)), ca.cse(J), ca.cse(ca.densify(direction))]
+
+    def along(expr):
+        return ca.cse(ca.densify(ca.jtimes(expr, p, dp)))
 
     t, dt, dx = ca.SX.sym("t"), ca.SX.sym("dt"), ca.SX.sym("dx", n)
     f, f_m, sw = rhs(t, x, p), rhs_mode(t, x, p, m), switch(x, p)
@@ -138,14 +171,13 @@ def build_kernel_functions(model: CasadiModel) -> KernelFunctions:
     core_b, cb, coef_b = _hoisted(ca.vertcat(ca.densify(f), ca.vec(f_x), f_dir), ca.vertcat(p, dp))
     f_core, f_x_core, f_dir_core = ca.vertsplit(core_b, [0, n, n + n * n, 2 * n + n * n])
     fns = {
-        "coef": ca.Function(f"{prefix}_coef", [p], [ca.cse(coef), ca.cse(coef_m)]),
-        "coef_dir": ca.Function(f"{prefix}_coef_dir", [p, dp],
-                                [ca.cse(ca.densify(ca.jtimes(coef, p, dp))), ca.cse(ca.densify(ca.jtimes(coef_m, p, dp)))]),
+        "coef": ca.Function(f"{prefix}_coef", [p], [ca.cse(v) for v in (coef, coef_m, coef_s, coef_sm)]),
+        "coef_dir": ca.Function(f"{prefix}_coef_dir", [p, dp], [along(coef_s), along(coef_sm)]),
         "step": ca.Function(f"{prefix}_step", [s, x, ds, c, p], [ca.cse(core)]),
-        "step_var": ca.Function(f"{prefix}_step_var", [s, x, ds, c, p, dc, dp], variation(core, c, dc)),
+        "stage_var": ca.Function(f"{prefix}_stage_var", [s, x, cs, p, dcs, dp], variation(stage, cs, dcs)),
         "step_mode": ca.Function(f"{prefix}_step_mode", [s, x, ds, cm, p, m], [ca.cse(core_m)]),
-        "step_mode_var": ca.Function(f"{prefix}_step_mode_var", [s, x, ds, cm, p, dcm, dp, m],
-                                     variation(core_m, cm, dcm)),
+        "stage_mode_var": ca.Function(f"{prefix}_stage_mode_var", [s, x, csm, p, dcsm, dp, m],
+                                      variation(stage_m, csm, dcsm)),
         "switch": ca.Function(f"{prefix}_switch", [x, p], [ca.cse(ca.densify(sw))]),
         "switch_jac": ca.Function(f"{prefix}_switch_jac", [x, p], [ca.cse(ca.densify(ca.jacobian(sw, x)))]),
         "switch_dir": ca.Function(f"{prefix}_switch_dir", [x, p, dp], [ca.cse(ca.densify(ca.jtimes(sw, p, dp)))]),
@@ -164,38 +196,37 @@ def build_kernel_functions(model: CasadiModel) -> KernelFunctions:
     return KernelFunctions(model, prefix, fns)
 
 
-SEPARATE_UNITS = ("step_var", "step_mode_var")  # the step Jacobians: most of a large model's code
-
-
-def kernel_source(functions: KernelFunctions) -> tuple[bytes, ...]:
-    """C translation units: the CasADi-generated functions and the kernel loops, then one unit for each step
-    Jacobian (for a large train they are most of the code; separate units compile in parallel)."""
+def kernel_source(functions: KernelFunctions) -> bytes:
+    """The C translation unit of a kernel: the CasADi-generated functions, then the kernel loops."""
     model, fns = functions.model, functions.functions
     ordered = [fns[role] for role in ROLES]
-    main = [fns[role] for role in ROLES if role not in SEPARATE_UNITS]
-    generated = generate_c(functions.prefix, main)[f"{functions.prefix}.c"].decode()
-    units = []
-    for number, role in enumerate(SEPARATE_UNITS, 1):
-        unit = f"{functions.prefix}_u{number}"
-        units.append(generate_c(unit, [fns[role]])[f"{unit}.c"])
-        generated += (f"\nint {fns[role].name()}(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
-                      f"casadi_real* w, int mem);  /* in {unit}.c */\n")
+    generated = generate_c(functions.prefix, ordered)[f"{functions.prefix}.c"].decode()
     sizes = {
         "SZ_ARG": max(f.sz_arg() for f in ordered), "SZ_RES": max(f.sz_res() for f in ordered),
         "SZ_IW": max(max(f.sz_iw() for f in ordered), 1), "SZ_W": max(max(f.sz_w() for f in ordered), 1),
     }
+    rows, cols = functions.stage_pattern
+    n_cs, n_csm = functions.n_stage_coefficients
     text = (TEMPLATE_DIR / "kernel.c").read_text()
     replacements = {
         "@MODEL@": model.name, "@P@": functions.prefix, "@NX@": str(model.n_states),
         "@NP@": str(len(model.parameter_names)), "@NC@": str(functions.n_coefficients),
-        "@NCM@": str(functions.n_mode_coefficients), "@NCB@": str(fns["batch_coef"].size1_out(0)),
+        "@NCM@": str(functions.n_mode_coefficients), "@NCS@": str(n_cs), "@NCSM@": str(n_csm),
+        "@NCB@": str(fns["batch_coef"].size1_out(0)),
         "@NSW@": str(model.n_switches), "@NOUT@": str(len(model.outputs)),
-        "@DISCONT@": "1" if model.discontinuous else "0",
+        "@DISCONT@": "1" if model.discontinuous else "0", "@JNZ@": str(len(rows)),
+        "@JROW@": _c_array(rows), "@JCOL@": _c_array(cols),
         **{f"@{key}@": str(value) for key, value in sizes.items()},
     }
     for key, value in replacements.items():
         text = text.replace(key, value)
-    return ((generated + text).encode(), *units)
+    return (generated + text).encode()
+
+
+def _c_array(values) -> str:
+    """Integers as the body of a C array initialiser, twenty to a line (0 for an empty array)."""
+    values = [str(int(v)) for v in values] or ["0"]
+    return ",\n    ".join(", ".join(values[i:i + 20]) for i in range(0, len(values), 20))
 
 
 class _Library:
@@ -436,12 +467,11 @@ class PythonKernel(Kernel):
         self.fns = fns
         self._steps_cache: dict[int, ca.Function] = {}
 
-    def _coefficients(self, p, dp=None):
-        c, cm = (np.array(v, dtype=float).ravel() for v in self.fns["coef"](p))
-        if dp is None:
-            return c, cm, None, None
-        dc, dcm = (np.array(v, dtype=float).ravel() for v in self.fns["coef_dir"](p, dp))
-        return c, cm, dc, dcm
+    def _coefficients(self, p, dp=None) -> dict[str, np.ndarray | None]:
+        c, cm, cs, csm = (np.array(v, dtype=float).ravel() for v in self.fns["coef"](p))
+        dcs, dcsm = (None, None) if dp is None else \
+            (np.array(v, dtype=float).ravel() for v in self.fns["coef_dir"](p, dp))
+        return {"c": c, "cm": cm, "cs": cs, "csm": csm, "dcs": dcs, "dcsm": dcsm}
 
     def _switch(self, x, p) -> np.ndarray:
         return np.array(self.fns["switch"](x, p), dtype=float).ravel()
@@ -456,31 +486,38 @@ class PythonKernel(Kernel):
             return np.array(self.fns["step_mode"](s_, x_, h, state["cm"], p, (mode > 0).astype(float)),
                             dtype=float).ravel()
 
-        def with_var(s_, x_, h):
+        def stage(s_, x_):
             if not state["events"]:
-                xe, A, b = self.fns["step_var"](s_, x_, h, state["c"], p, state["dc"], dp)
+                out = self.fns["stage_var"](s_, x_, state["cs"], p, state["dcs"], dp)
             else:
-                xe, A, b = self.fns["step_mode_var"](s_, x_, h, state["cm"], p, state["dcm"], dp,
-                                                     (mode > 0).astype(float))
-            return np.array(xe).ravel(), np.array(A), np.array(b).ravel()
+                out = self.fns["stage_mode_var"](s_, x_, state["csm"], p, state["dcsm"], dp, (mode > 0).astype(float))
+            return np.array(out[0]).ravel(), out[1].full(), np.array(out[2]).ravel()
+
+        def with_var(s_, x_, h):
+            """The sensitivities (Phi, sig) carried through the stages of one RK4 step, as the C kernel does."""
+            Phi, sig = var[0].copy(), var[1].copy()
+            g = P = q = None
+            for a, w in RK4_STAGES:
+                xs, Ps, qs = (x_, var[0], var[1]) if g is None else \
+                    (x_ + a * h * g, var[0] + a * h * P, var[1] + a * h * q)
+                g, J, G = stage(s_ + a * h, xs)
+                P, q = J @ Ps, J @ qs + G
+                Phi, sig = Phi + w * h * P, sig + w * h * q
+            var[:] = [Phi, sig]
 
         if not state["events"]:
-            if var is None:
-                return plain(s, x, ds)
-            xe, A, b = with_var(s, x, ds)
-            var[0], var[1] = A @ var[0], A @ var[1] + b
+            xe = plain(s, x, ds)
+            if var is not None:
+                with_var(s, x, ds)
             return xe
         rem, sc = ds, s
         for _ in range(4 * len(mode) + 9):
-            if var is None:
-                xe = plain(sc, x, rem)
-            else:
-                xe, A, b = with_var(sc, x, rem)
+            xe = plain(sc, x, rem)
             sw1 = self._switch(xe, p)
             crossing = [i for i in range(len(mode)) if sw1[i] != 0 and np.sign(sw1[i]) != mode[i]]
             if not crossing:
                 if var is not None:
-                    var[0], var[1] = A @ var[0], A @ var[1] + b
+                    with_var(sc, x, rem)
                 return xe
             sw0 = self._switch(x, p)
             best = None
@@ -495,11 +532,9 @@ class PythonKernel(Kernel):
                     best = (th, i)
             th, which = best
             h = th * rem
-            if var is None:
-                xb = plain(sc, x, h)
-            else:
-                xb, A, b = with_var(sc, x, h)
-                var[0], var[1] = A @ var[0], A @ var[1] + b
+            xb = plain(sc, x, h)
+            if var is not None:
+                with_var(sc, x, h)
             x = xb
             old = (mode > 0).astype(float)
             mode[which] = -mode[which]
@@ -528,10 +563,9 @@ class PythonKernel(Kernel):
         var[1] = var[1] + jump * (grad @ var[1] + dsdl)
 
     def _state(self, p, dp, events, x):
-        c, cm, dc, dcm = self._coefficients(p, dp)
         events = bool(events) and self.model.n_switches > 0
         mode = np.where(self._switch(x, p) >= 0, 1.0, -1.0) if events else np.zeros(0)
-        return {"p": p, "c": c, "cm": cm, "dc": dc, "dcm": dcm, "dp": dp, "mode": mode, "events": events}
+        return {"p": p, **self._coefficients(p, dp), "dp": dp, "mode": mode, "events": events}
 
     def _fixed_steps(self, n_steps: int) -> ca.Function:
         """n_steps fixed RK4 steps as one virtual-machine call: z = [s; x] accumulated."""

@@ -51,9 +51,6 @@ int @K@_out(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_r
 #if NSW > 0
 int @K@_switch(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem);
 #endif
-/* the kernel's step Jacobians are not part of the FMU (the variational equations of shooting and continuation) */
-@STUBS@
-
 int @K@_mg_advance(const casadi_real *p, casadi_real *x, casadi_real s0, casadi_real ds, long n_steps, int events,
                    long sample_every, casadi_real *samples, int *info);
 

@@ -3,8 +3,9 @@
  * modelgen integration kernel for model '@MODEL@' (written by modelgen; the functions above are
  * CasADi-generated). Fixed-step RK4 in the excitation phase s = Omega t (step ds = 2 pi / N per
  * period), with optional location of every switching instant (a clearance law's argument crossing
- * +-w) inside a step, the step restarted there; variational equations (the product of step
- * Jacobians, with the saltation matrix at crossings of a discontinuous right-hand side); batch
+ * +-w) inside a step, the step restarted there; variational equations (the sensitivities carried
+ * through the four stages of every step, with the saltation matrix at crossings of a discontinuous
+ * right-hand side); batch
  * evaluation of the model functions for harmonic balance. No allocation, no global state.
  *
  * Status codes (info[0]): 0 ok, 1 a crossing that could not be located, 2 too many crossings in
@@ -15,6 +16,9 @@
 #define NP @NP@
 #define NC @NC@
 #define NCM @NCM@
+#define NCS @NCS@
+#define NCSM @NCSM@
+#define JNZ @JNZ@
 #define NCB @NCB@
 #define NSW @NSW@
 #define NOUT @NOUT@
@@ -27,11 +31,23 @@
 #define NCM_ALLOC (NCM > 0 ? NCM : 1)
 #define NSW_ALLOC (NSW > 0 ? NSW : 1)
 #define NCB_ALLOC (NCB > 0 ? NCB : 1)
+#define NCS_ALLOC (NCS > 0 ? NCS : 1)
+#define NCSM_ALLOC (NCSM > 0 ? NCSM : 1)
+#define NS (NX + 1)  /* a row of the sensitivities: d x_i / d x0 (NX columns), then d x_i / d lam */
+
+/* the nonzeros of the stage Jacobian, in the order the stage functions write them */
+static const int mg_jrow[JNZ > 0 ? JNZ : 1] = {
+    @JROW@
+};
+static const int mg_jcol[JNZ > 0 ? JNZ : 1] = {
+    @JCOL@
+};
 
 typedef struct {
     const casadi_real *p, *dp;
-    casadi_real c[NC_ALLOC], dc[NC_ALLOC];    /* hoisted coefficients of the plain step, their derivative */
-    casadi_real cm[NCM_ALLOC], dcm[NCM_ALLOC]; /* the same for the mode-wise step */
+    casadi_real c[NC_ALLOC], cm[NCM_ALLOC];    /* hoisted coefficients of the plain and the mode-wise step */
+    casadi_real cs[NCS_ALLOC], dcs[NCS_ALLOC];  /* those of the stage function, their derivative along dp */
+    casadi_real csm[NCSM_ALLOC], dcsm[NCSM_ALLOC]; /* the same for the mode-wise stage */
     int events;
     int mode[NSW_ALLOC];                      /* sign of each switching function on the current piece */
     casadi_real ind[NSW_ALLOC];               /* indicators [s_i > 0] of the current piece */
@@ -46,11 +62,11 @@ static void mg_init(mg_ctx *k, const casadi_real *p, const casadi_real *dp, int 
     k->dp = dp;
     k->events = events && NSW > 0;
     k->arg[0] = p;
-    k->res[0] = k->c; k->res[1] = k->cm;
+    k->res[0] = k->c; k->res[1] = k->cm; k->res[2] = k->cs; k->res[3] = k->csm;
     @P@_coef(k->arg, k->res, k->iw, k->w, 0);
     if (dp) {
         k->arg[0] = p; k->arg[1] = dp;
-        k->res[0] = k->dc; k->res[1] = k->dcm;
+        k->res[0] = k->dcs; k->res[1] = k->dcsm;
         @P@_coef_dir(k->arg, k->res, k->iw, k->w, 0);
     }
 }
@@ -61,14 +77,6 @@ static void mg_step(mg_ctx *k, casadi_real s, const casadi_real *x, casadi_real 
     @P@_step(k->arg, k->res, k->iw, k->w, 0);
 }
 
-static void mg_step_var(mg_ctx *k, casadi_real s, const casadi_real *x, casadi_real ds, casadi_real *out,
-                        casadi_real *A, casadi_real *b) {
-    k->arg[0] = &s; k->arg[1] = x; k->arg[2] = &ds; k->arg[3] = k->c; k->arg[4] = k->p;
-    k->arg[5] = k->dc; k->arg[6] = k->dp;
-    k->res[0] = out; k->res[1] = A; k->res[2] = b;
-    @P@_step_var(k->arg, k->res, k->iw, k->w, 0);
-}
-
 /* The same steps on the current smooth piece (clearance laws fixed by k->ind). */
 static void mg_step_mode(mg_ctx *k, casadi_real s, const casadi_real *x, casadi_real ds, casadi_real *out) {
     k->arg[0] = &s; k->arg[1] = x; k->arg[2] = &ds; k->arg[3] = k->cm; k->arg[4] = k->p; k->arg[5] = k->ind;
@@ -76,12 +84,45 @@ static void mg_step_mode(mg_ctx *k, casadi_real s, const casadi_real *x, casadi_
     @P@_step_mode(k->arg, k->res, k->iw, k->w, 0);
 }
 
-static void mg_step_mode_var(mg_ctx *k, casadi_real s, const casadi_real *x, casadi_real ds, casadi_real *out,
-                             casadi_real *A, casadi_real *b) {
-    k->arg[0] = &s; k->arg[1] = x; k->arg[2] = &ds; k->arg[3] = k->cm; k->arg[4] = k->p;
-    k->arg[5] = k->dcm; k->arg[6] = k->dp; k->arg[7] = k->ind;
-    k->res[0] = out; k->res[1] = A; k->res[2] = b;
-    @P@_step_mode_var(k->arg, k->res, k->iw, k->w, 0);
+/* The right-hand side g at one stage (phase s, state x), the nonzeros of its Jacobian J and its derivative
+ * G along (dp, dcs): on the current smooth piece if mode, else with the state-dependent laws. */
+static void mg_stage(mg_ctx *k, int mode, casadi_real s, const casadi_real *x, casadi_real *g, casadi_real *J,
+                     casadi_real *G) {
+    k->arg[0] = &s; k->arg[1] = x; k->arg[3] = k->p; k->arg[5] = k->dp;
+    k->res[0] = g; k->res[1] = J; k->res[2] = G;
+    if (mode) {
+        k->arg[2] = k->csm; k->arg[4] = k->dcsm; k->arg[6] = k->ind;
+        @P@_stage_mode_var(k->arg, k->res, k->iw, k->w, 0);
+    } else {
+        k->arg[2] = k->cs; k->arg[4] = k->dcs;
+        @P@_stage_var(k->arg, k->res, k->iw, k->w, 0);
+    }
+}
+
+/* The sensitivities S (NX rows of NS, row-major) carried through the stages of the RK4 step of size h from
+ * (s, x) into Se: P = J S_stage + [0 | G] at each stage, Se = S + h (P1 + 2 P2 + 2 P3 + P4) / 6. A product
+ * costs the Jacobian's nonzeros times NS (one contiguous row update each). The step's end state comes from
+ * mg_step / mg_step_mode, the functions that locate the contact changes, so that the flow with and without
+ * sensitivities is the same to the bit. */
+static void mg_var_step(mg_ctx *k, int mode, casadi_real s, const casadi_real *x, casadi_real h,
+                        const casadi_real *S, casadi_real *Se) {
+    static const casadi_real at[4] = {0, 0.5, 0.5, 1}, weight[4] = {1.0 / 6, 1.0 / 3, 1.0 / 3, 1.0 / 6};
+    casadi_real g[NX], J[JNZ > 0 ? JNZ : 1], G[NX], xs[NX], Ss[NX * NS], P[NX * NS];
+    for (int i = 0; i < NX; ++i) xs[i] = x[i];
+    for (int i = 0; i < NX * NS; ++i) { Ss[i] = S[i]; Se[i] = S[i]; }
+    for (int q = 0; q < 4; ++q) {
+        mg_stage(k, mode, s + at[q] * h, xs, g, J, G);
+        for (int i = 0; i < NX * NS; ++i) P[i] = 0;
+        for (int e = 0; e < JNZ; ++e) {
+            const casadi_real v = J[e], *from = Ss + mg_jcol[e] * NS;
+            casadi_real *to = P + mg_jrow[e] * NS;
+            for (int j = 0; j < NS; ++j) to[j] += v * from[j];
+        }
+        for (int i = 0; i < NX; ++i) P[i * NS + NX] += G[i];
+        const casadi_real w = weight[q] * h, a = q < 3 ? at[q + 1] * h : 0;
+        for (int i = 0; i < NX; ++i) xs[i] = x[i] + a * g[i];
+        for (int i = 0; i < NX * NS; ++i) { Se[i] += w * P[i]; Ss[i] = S[i] + a * P[i]; }
+    }
 }
 
 static void mg_switches(mg_ctx *k, const casadi_real *x, casadi_real *sw) {
@@ -118,25 +159,6 @@ static void mg_set_modes(mg_ctx *k, const casadi_real *x) {
 #else
     (void)k; (void)x;
 #endif
-}
-
-/* Phi <- A Phi, sig <- A sig + b (column-major NX x NX). */
-static void mg_propagate(const casadi_real *A, const casadi_real *b, casadi_real *Phi, casadi_real *sig) {
-    casadi_real tmp[NX * NX], ts[NX];
-    for (int j = 0; j < NX; ++j) {
-        for (int i = 0; i < NX; ++i) {
-            casadi_real acc = 0;
-            for (int l = 0; l < NX; ++l) acc += A[i + l * NX] * Phi[l + j * NX];
-            tmp[i + j * NX] = acc;
-        }
-    }
-    for (int i = 0; i < NX; ++i) {
-        casadi_real acc = b[i];
-        for (int l = 0; l < NX; ++l) acc += A[i + l * NX] * sig[l];
-        ts[i] = acc;
-    }
-    for (int i = 0; i < NX * NX; ++i) Phi[i] = tmp[i];
-    for (int i = 0; i < NX; ++i) sig[i] = ts[i];
 }
 
 #if NSW > 0
@@ -176,7 +198,7 @@ static int mg_locate(mg_ctx *k, int i, casadi_real s, const casadi_real *x, casa
 /* Saltation at a crossing of switching function i at state xb (the piece has changed to k->ind,
  * the old piece's indicators are ind_old). */
 static void mg_saltation(mg_ctx *k, int i, casadi_real s, const casadi_real *ind_old, const casadi_real *xb,
-                         casadi_real *Phi, casadi_real *sig) {
+                         casadi_real *S) {
     casadi_real fm[NX], fp[NX], grad[NSW * NX], ds_dlam[NSW], t = s / k->p[0];
     k->arg[0] = &t; k->arg[1] = xb; k->arg[2] = k->p; k->arg[3] = ind_old; k->res[0] = fm;
     @P@_rhs_mode(k->arg, k->res, k->iw, k->w, 0);
@@ -196,29 +218,25 @@ static void mg_saltation(mg_ctx *k, int i, casadi_real s, const casadi_real *ind
     /* (f+ - f-) grad^T / (grad . f-): the same in model time and in phase (both scale with 1/Omega) */
     casadi_real jump[NX];
     for (int l = 0; l < NX; ++l) jump[l] = (fp[l] - fm[l]) / denom;
-    for (int j = 0; j < NX; ++j) {
-        casadi_real g = 0;
-        for (int l = 0; l < NX; ++l) g += grad[i + l * NSW] * Phi[l + j * NX];
-        for (int l = 0; l < NX; ++l) Phi[l + j * NX] += jump[l] * g;
-    }
-    casadi_real g = ds_dlam[i];
-    for (int l = 0; l < NX; ++l) g += grad[i + l * NSW] * sig[l];
-    for (int l = 0; l < NX; ++l) sig[l] += jump[l] * g;
+    casadi_real g[NS];  /* grad^T S, and the switching instant's own dependence on lam in the last column */
+    for (int j = 0; j < NS; ++j) g[j] = j == NX ? ds_dlam[i] : 0;
+    for (int l = 0; l < NX; ++l)
+        for (int j = 0; j < NS; ++j) g[j] += grad[i + l * NSW] * S[l * NS + j];
+    for (int l = 0; l < NX; ++l)
+        for (int j = 0; j < NS; ++j) S[l * NS + j] += jump[l] * g[j];
 }
 #endif
 
-/* One grid step of size ds from phase s; x is updated in place. With Phi/sig (not NULL) the
+/* One grid step of size ds from phase s; x is updated in place. With S (not NULL) the
  * sensitivities are carried along. Crossings of the switching functions are located and the
  * step is restarted at each one. */
-static int mg_grid_step(mg_ctx *k, casadi_real s, casadi_real *x, casadi_real ds, casadi_real *Phi,
-                        casadi_real *sig, int *info) {
-    casadi_real xe[NX], A[NX * NX], b[NX];
+static int mg_grid_step(mg_ctx *k, casadi_real s, casadi_real *x, casadi_real ds, casadi_real *S, int *info) {
+    casadi_real xe[NX], Se[NX * NS];
     if (!k->events) {
-        if (Phi) {
-            mg_step_var(k, s, x, ds, xe, A, b);
-            mg_propagate(A, b, Phi, sig);
-        } else {
-            mg_step(k, s, x, ds, xe);
+        mg_step(k, s, x, ds, xe);
+        if (S) {
+            mg_var_step(k, 0, s, x, ds, S, Se);
+            for (int i = 0; i < NX * NS; ++i) S[i] = Se[i];
         }
         for (int i = 0; i < NX; ++i) x[i] = xe[i];
         return 0;
@@ -226,14 +244,16 @@ static int mg_grid_step(mg_ctx *k, casadi_real s, casadi_real *x, casadi_real ds
 #if NSW > 0
     casadi_real rem = ds, sc = s, sw0[NSW], sw1[NSW];
     for (int restart = 0; restart <= 4 * NSW + 8; ++restart) {
-        if (Phi) mg_step_mode_var(k, sc, x, rem, xe, A, b);
-        else mg_step_mode(k, sc, x, rem, xe);
+        mg_step_mode(k, sc, x, rem, xe);
         mg_switches(k, xe, sw1);
         int crossed = 0;
         for (int i = 0; i < NSW; ++i)
             if (sw1[i] != 0 && (sw1[i] > 0 ? 1 : -1) != k->mode[i]) crossed = 1;
         if (!crossed) {
-            if (Phi) mg_propagate(A, b, Phi, sig);
+            if (S) {
+                mg_var_step(k, 1, sc, x, rem, S, Se);
+                for (int i = 0; i < NX * NS; ++i) S[i] = Se[i];
+            }
             for (int i = 0; i < NX; ++i) x[i] = xe[i];
             return 0;
         }
@@ -252,11 +272,10 @@ static int mg_grid_step(mg_ctx *k, casadi_real s, casadi_real *x, casadi_real ds
             if (th < first) { first = th; which = i; }
         }
         casadi_real h = first * rem, xb[NX];
-        if (Phi) {
-            mg_step_mode_var(k, sc, x, h, xb, A, b);
-            mg_propagate(A, b, Phi, sig);
-        } else {
-            mg_step_mode(k, sc, x, h, xb);
+        mg_step_mode(k, sc, x, h, xb);
+        if (S) {
+            mg_var_step(k, 1, sc, x, h, S, Se);
+            for (int i = 0; i < NX * NS; ++i) S[i] = Se[i];
         }
         for (int i = 0; i < NX; ++i) x[i] = xb[i];
 #if DISCONT
@@ -269,7 +288,7 @@ static int mg_grid_step(mg_ctx *k, casadi_real s, casadi_real *x, casadi_real ds
             if (i != which && sw0[i] != 0 && (sw0[i] > 0 ? 1 : -1) != k->mode[i]) k->mode[i] = -k->mode[i];
         for (int i = 0; i < NSW; ++i) k->ind[i] = k->mode[i] > 0;
 #if DISCONT
-        if (Phi) mg_saltation(k, which, sc + h, ind_old, x, Phi, sig);
+        if (S) mg_saltation(k, which, sc + h, ind_old, x, S);
 #endif
         sc += h;
         rem -= h;
@@ -283,10 +302,6 @@ static int mg_grid_step(mg_ctx *k, casadi_real s, casadi_real *x, casadi_real ds
 #endif
 }
 
-static void mg_identity(casadi_real *Phi, casadi_real *sig) {
-    for (int i = 0; i < NX * NX; ++i) Phi[i] = 0;
-    for (int i = 0; i < NX; ++i) { Phi[i + i * NX] = 1; sig[i] = 0; }
-}
 
 /* Advance n_steps grid steps; every sample_every steps (if > 0) store the state in samples. */
 CASADI_SYMBOL_EXPORT int @P@_mg_advance(const casadi_real *p, casadi_real *x, casadi_real s0, casadi_real ds,
@@ -298,7 +313,7 @@ CASADI_SYMBOL_EXPORT int @P@_mg_advance(const casadi_real *p, casadi_real *x, ca
     if (k.events) mg_set_modes(&k, x);
     long stored = 0;
     for (long j = 0; j < n_steps; ++j) {
-        if (mg_grid_step(&k, s0 + j * ds, x, ds, 0, 0, info)) { info[2] = (int)j; return info[0]; }
+        if (mg_grid_step(&k, s0 + j * ds, x, ds, 0, info)) { info[2] = (int)j; return info[0]; }
         if (!mg_finite(x, NX)) { info[0] = 3; info[2] = (int)j; return 3; }
         if (sample_every > 0 && (j + 1) % sample_every == 0) {
             for (int i = 0; i < NX; ++i) samples[stored * NX + i] = x[i];
@@ -318,7 +333,7 @@ CASADI_SYMBOL_EXPORT int @P@_mg_record(const casadi_real *p, casadi_real *x, cas
     if (k.events) mg_set_modes(&k, x);
     for (long j = 0; j <= n_steps; ++j) {
         if (j > 0) {
-            if (mg_grid_step(&k, s0 + (j - 1) * ds, x, ds, 0, 0, info)) { info[2] = (int)j; return info[0]; }
+            if (mg_grid_step(&k, s0 + (j - 1) * ds, x, ds, 0, info)) { info[2] = (int)j; return info[0]; }
             if (!mg_finite(x, NX)) { info[0] = 3; info[2] = (int)j; return 3; }
         }
         for (int i = 0; i < NX; ++i) states[j * NX + i] = x[i];
@@ -338,14 +353,14 @@ CASADI_SYMBOL_EXPORT int @P@_mg_stats(const casadi_real *p, casadi_real *x, casa
     info[0] = info[1] = info[2] = 0;
     if (k.events) mg_set_modes(&k, x);
     for (long j = 0; j < settle_steps; ++j) {
-        if (mg_grid_step(&k, j * ds, x, ds, 0, 0, info)) { info[2] = (int)j; return info[0]; }
+        if (mg_grid_step(&k, j * ds, x, ds, 0, info)) { info[2] = (int)j; return info[0]; }
         if (!mg_finite(x, NX)) { info[0] = 3; info[2] = (int)j; return 3; }
     }
     long stored = 0;
     casadi_real s0 = settle_steps * ds;
     for (long j = 0; j <= record_steps; ++j) {
         if (j > 0) {
-            if (mg_grid_step(&k, s0 + (j - 1) * ds, x, ds, 0, 0, info)) {
+            if (mg_grid_step(&k, s0 + (j - 1) * ds, x, ds, 0, info)) {
                 info[2] = (int)(settle_steps + j);
                 return info[0];
             }
@@ -375,13 +390,20 @@ CASADI_SYMBOL_EXPORT int @P@_mg_segment(const casadi_real *p, const casadi_real 
     mg_ctx k;
     mg_init(&k, p, dp, events);
     info[0] = info[1] = info[2] = 0;
-    mg_identity(Phi, sig);
+    casadi_real S[NX * NS];
+    for (int i = 0; i < NX * NS; ++i) S[i] = 0;
+    for (int i = 0; i < NX; ++i) S[i * NS + i] = 1;
     if (k.events) mg_set_modes(&k, x);
-    for (long j = 0; j < n_steps; ++j) {
-        if (mg_grid_step(&k, s0 + j * ds, x, ds, Phi, sig, info)) { info[2] = (int)j; return info[0]; }
-        if (!mg_finite(x, NX)) { info[0] = 3; info[2] = (int)j; return 3; }
+    int code = 0;
+    for (long j = 0; j < n_steps && !code; ++j) {
+        if (mg_grid_step(&k, s0 + j * ds, x, ds, S, info)) { info[2] = (int)j; code = info[0]; }
+        else if (!mg_finite(x, NX)) { info[0] = 3; info[2] = (int)j; code = 3; }
     }
-    return 0;
+    for (int i = 0; i < NX; ++i) {
+        for (int j = 0; j < NX; ++j) Phi[i + j * NX] = S[i * NS + j];
+        sig[i] = S[i * NS + NX];
+    }
+    return code;
 }
 
 /* The coefficients of the batch cores: what depends on the parameters (and on dp; NULL: none) alone. */
