@@ -176,26 +176,33 @@ def _result_file(path) -> dict:
 
 @pytest.fixture(scope="module")
 def whole_boundary(tmp_path_factory):
-    """The spur pair's boundary in kappa, uninterrupted, as --out writes it."""
+    """The spur pair's boundary in kappa, uninterrupted, as --out writes it, and its count of continuation
+    points (progress calls)."""
+    from modelgen.runner import Run
+
     path = tmp_path_factory.mktemp("boundary") / "whole.json"
-    assert main([*BOUNDARY, "--out", str(path)]) == 0
-    return path
+    calls = []
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Run, "progress", lambda run, n, lam: calls.append(n))
+        assert main([*BOUNDARY, "--out", str(path)]) == 0
+    return path, len(calls)
 
 
 @pytest.mark.heavy
-@pytest.mark.parametrize("at", [50, 110, 200, 260])
+@pytest.mark.parametrize("at", [50, 130, 200, 270, 350])
 def test_a_boundary_interrupted_by_sigint_resumes_to_the_uninterrupted_result(tmp_path, monkeypatch, capsys, at,
                                                                              whole_boundary):
-    """SIGINT at the at-th continuation point of the spur pair's boundary (its 285: the response at kappa = 0.2,
-    points 1-94; the two fold curves, 95-148, the second half of the first at 110; the responses at 0.15 and
-    0.25, 149-285): exit 130, a partial file; --resume gives the uninterrupted file, curves, responses and the
-    solver record, to the bit."""
+    """SIGINT at the at-th continuation point of the spur pair's boundary (of its 422: the response at
+    kappa = 0.2, points 1-111; the two fold curves, 112-165, the second half of the first from 124; the
+    responses at 0.15, 166-252, and at 0.25, 253-422, whose band straddles 1300 Hz: its trace from 1300 Hz
+    turns back out of the range at 292 and it is traced again from 650 Hz): exit 130, a partial file;
+    --resume gives the uninterrupted file, curves, responses and the solver record, to the bit."""
     import os
     import signal
 
     from modelgen.runner import Run
 
-    whole, part = whole_boundary, tmp_path / "part.json"
+    (whole, points), part = whole_boundary, tmp_path / "part.json"
     calls, sent = [], []
 
     def progress(run, n, lam):
@@ -211,13 +218,13 @@ def test_a_boundary_interrupted_by_sigint_resumes_to_the_uninterrupted_result(tm
     assert kept["partial"].startswith("interrupted by SIGINT: ")
     calls.clear()
     assert main([*BOUNDARY, "--resume", str(part)]) == 0
-    assert len(calls) < 285  # the finished responses are not computed again (an interrupted curve is)
+    assert len(calls) < points  # the finished responses are not computed again (an interrupted curve is)
     assert _result_file(part) == _result_file(whole)
 
 
 @pytest.mark.heavy
 def test_a_boundary_file_of_another_range_or_command_is_refused(tmp_path, capsys, whole_boundary):
-    out = whole_boundary
+    out, _ = whole_boundary
     other = [*BOUNDARY[:7], "0.3", *BOUNDARY[8:]]
     assert main([*other, "--resume", str(out)]) == 2
     err = capsys.readouterr().err.strip()

@@ -11,7 +11,8 @@ from modelgen import load_model
 from modelgen.process.errors import SolveError
 from modelgen.analyses.hb import frequency_response, harmonic_balance
 from modelgen.analyses.shooting import shooting_response
-from modelgen.solvers.continuation import Settings, continue_branch
+from modelgen.measures import multivalued_bands
+from modelgen.solvers.continuation import Settings, continue_branch, continue_through
 
 from oracles import mathieu_multipliers, multiplier_crossing, van_der_pol_flow
 
@@ -118,6 +119,34 @@ def test_folds_of_an_s_are_located_with_long_steps():
     folds = sorted(e.point.lam for e in branch.events if e.kind == "fold")
     assert folds == pytest.approx([-2.0, 2.0], abs=1e-8)
     assert min(abs(pt.x[0]) for pt in branch.points) < 1.0  # the middle (unstable) part was traced, not skipped
+
+
+@pytest.mark.parametrize("x_start", [-1.8793852415718, 1.5320888862380])
+def test_a_start_inside_the_s_is_moved_out_until_the_branch_crosses_it_whole(x_start):
+    """lam = x^3 - 3 x from lam = -1, inside the S: started on its lower arm the branch turns at lam = 2 and
+    leaves where it started; started on its upper arm it meets no fold. Either way the start is moved out and
+    the branch holds both folds and the three solutions between them."""
+    settings = Settings(-1.0, 30.0, ds=0.5, ds_max=2.0, max_steps=400)
+
+    def start(lam: float) -> np.ndarray:
+        roots = np.roots([1.0, 0.0, -3.0, -lam])
+        real = roots[np.abs(roots.imag) < 1e-9].real
+        return np.array([real[np.argmin(np.abs(real - x_start))]])
+
+    branch = continue_through(CubicS(), start, settings)
+    folds = sorted(e.point.lam for e in branch.events if e.kind == "fold")
+    assert folds == pytest.approx([-2.0, 2.0], abs=1e-8)
+    lams = np.array([pt.lam for pt in branch.points])
+    (band,) = multivalued_bands(lams, np.array(folds))
+    assert band == pytest.approx((-2.0, 2.0), abs=1e-8)
+    assert branch.points[0].lam < -2.0 and lams[-1] > 30.0
+
+
+def test_a_start_outside_the_s_is_traced_as_it_is():
+    settings = Settings(-30.0, 30.0, ds=0.5, ds_max=2.0, max_steps=400)
+    through = continue_through(CubicS(), lambda lam: np.array([-3.0]), settings)
+    plain = continue_branch(CubicS(), np.array([-3.0]), -30.0, settings)
+    assert [pt.lam for pt in through.points] == [pt.lam for pt in plain.points]
 
 
 class Broken:

@@ -11,8 +11,10 @@ import json
 
 import pytest
 
+from modelgen.analyses.hb import frequency_response
+from modelgen.analyses.shooting import shooting_response
 from modelgen.cli import main
-from modelgen.coverage import coverage
+from modelgen.coverage import coverage, response_coverage
 
 
 def test_a_branch_that_turns_back_covers_only_up_to_its_fold():
@@ -48,3 +50,22 @@ def test_clearance_oscillator_coverage_in_text_and_json(capsys):
     assert "covered only 0.5-0.56" in text and "start from the high end (--down)" in text
     assert main(argv + ["--down", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["covered"]["complete"] is True
+
+
+@pytest.mark.heavy
+def test_a_band_that_straddles_the_start_of_the_range_is_found_whole(seed_case_1):
+    """The seed at kappa = 0.25 has the band 1224.98-1371.75 Hz: traced up from 1300 Hz or down from 1300 Hz
+    (the start inside it), HB and shooting put both folds where a trace from 1000 Hz (outside it) does."""
+    model = seed_case_1.with_values({"kappa": 0.25})
+    hz = model.omega_from_hz
+    outside = frequency_response(model, hz(1000), hz(1500))
+    reference = sorted(e.f_hz for e in outside.folds)
+    assert len(reference) == 2 and reference[0] < 1300 < reference[1]
+    up = frequency_response(model, hz(1300), hz(1500))
+    assert sorted(e.f_hz for e in up.folds) == pytest.approx(reference, rel=1e-9)
+    assert len(up.multivalued_bands()) == 1
+    assert up.multivalued_bands()[0] == pytest.approx(outside.multivalued_bands()[0], rel=1e-9)
+    assert response_coverage(up, hz(1300), hz(1500)).complete
+    down = shooting_response(model, hz(1100), hz(1300), direction="down", switch=False)[0]
+    assert sorted(e.f_hz for e in down.folds) == pytest.approx(reference, rel=1e-5)
+    assert response_coverage(down, hz(1100), hz(1300), "down").complete

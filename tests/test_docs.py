@@ -91,11 +91,6 @@ def undocumented_in(module) -> set[str]:
     return missing
 
 
-# solvers/continuation.py is being edited elsewhere: its Protocol's two methods get their docstrings there (the
-# test below fails once they have them, so that this list is emptied)
-PENDING = {("modelgen.solvers.continuation", "Problem.residual"), ("modelgen.solvers.continuation", "Problem.jacobian")}
-
-
 def undocumented() -> set[tuple[str, str]]:
     """(module, name) of every public module, function, class and method of one without a docstring."""
     return {(name, attr) for name in public_modules() for attr in undocumented_in(importlib.import_module(name))}
@@ -103,9 +98,8 @@ def undocumented() -> set[tuple[str, str]]:
 
 def test_every_public_module_function_class_and_method_has_a_docstring():
     found = undocumented()
-    missing = sorted(found - PENDING)
+    missing = sorted(found)
     assert not missing, "no docstring: " + ", ".join(f"{m}.{n}" for m, n in missing)
-    assert PENDING <= found, f"documented now, remove from PENDING: {sorted(PENDING - found)}"
 
 
 def test_the_docstring_check_sees_a_missing_docstring(tmp_path, monkeypatch):

@@ -10,7 +10,7 @@ import numpy as np
 from ..process.errors import SolveError
 from ..pipeline import Model
 from ..responses import FrequencyResponse, OrbitMeasures, package_branch
-from ..solvers.continuation import DEFAULT_DS_MAX, Branch, Settings, continue_branch
+from ..solvers.continuation import DEFAULT_DS_MAX, Branch, Settings, continue_branch, continue_through
 from ..solvers.hb import (HarmonicBalance, HBProblem, basis, build_harmonic_balance, derivative_matrix,
                           from_time_series)
 from ..numeric.kernel import BATCH_OUTPUTS
@@ -65,7 +65,9 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
                        start: np.ndarray | None = None, compiled: bool = True,
                        stability_method: str = "monodromy", resume: Branch | None = None,
                        tol: float | None = None, max_harmonics: int = MAX_HARMONICS) -> FrequencyResponse:
-    """HB branch in the scaled excitation frequency from omega_min to omega_max (or back).
+    """HB branch in the scaled excitation frequency from omega_min to omega_max (or back); a branch that
+    started inside a stretch of several solutions is traced beyond its start until the stretch closes (see
+    :func:`~modelgen.solvers.continuation.continue_through`).
 
     ``stability_method``: "monodromy" (variational equation along the orbit) or "hill". ``resume``: the
     solver branch of an interrupted run with the same arguments, continued from its last point. Every point
@@ -82,13 +84,18 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
     ds = min(ds if ds is not None else ds_max, ds_max)
     settings = Settings(lam_min=omega_min, lam_max=omega_max, ds=ds, ds_max=ds_max, max_steps=max_steps,
                         geometric=True)
-    H = harmonics
+    H, first = harmonics, None
     while True:
         hb = harmonic_balance(model, H, samples, nu, compiled, stability_method)
         problem = HBProblem(hb, p)
-        x0 = None if resume is not None else start if start is not None else starting_guess(model, hb, lam0, p)
-        branch = continue_branch(problem, x0, lam0, settings, 1 if direction == "up" else -1,
-                                 problem.multipliers if stability else None, progress, resume=resume)
+
+        def guess(lam: float) -> np.ndarray:
+            # ``start`` belongs to the first start of the range (the caller's) or of the last try (a retrace)
+            given = start is not None and lam == (lam0 if first is None else first)
+            return start if given else starting_guess(model, hb, lam, p)
+
+        branch = continue_through(problem, guess, settings, 1 if direction == "up" else -1,
+                                  problem.multipliers if stability else None, progress, resume=resume, first=first)
         response = package_branch(model, branch, p, None, _Measures(model, hb), hb.harmonics, hb.samples, hb.nu,
                                   accuracy=HBAccuracy(hb), tolerance=tol)
         if tol is None or resume is not None or not branch.ok or response.within_tolerance is not False:
@@ -104,7 +111,7 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
         except SolveError:
             return response
         # the next try starts from this one's first orbit, its series extended by zeros
-        start = pad_harmonics(branch.points[0].x, hb.n_dof, H, following)
+        start, first = pad_harmonics(branch.points[0].x, hb.n_dof, H, following), branch.points[0].lam
         H, samples = following, None
 
 

@@ -15,7 +15,7 @@ from ..process.errors import SolveError
 from ..process.memory import format_bytes
 from ..pipeline import Model
 from ..responses import FrequencyResponse, OrbitMeasures, package_branch
-from ..solvers.continuation import DEFAULT_DS_MAX, Branch, Settings, continue_branch
+from ..solvers.continuation import DEFAULT_DS_MAX, Branch, Settings, continue_branch, continue_through
 from ..solvers.accuracy import ShootingAccuracy
 from ..solvers.tolerance import check_tolerance, more_resolution
 from ..solvers.integrate import settle
@@ -64,9 +64,16 @@ class _Tracer:
     def __init__(self, stored: Sequence[tuple[int, Branch]] = ()):
         self.stored = {(nu, branch.points[0].lam): branch for nu, branch in stored}
 
-    def __call__(self, nu: int, problem, start: Callable[[], np.ndarray], lam0: float, settings: Settings,
+    def __call__(self, nu: int, problem, start: Callable[..., np.ndarray], lam0: float, settings: Settings,
                  direction: int, monitor, progress, start_tangent=None) -> Branch:
+        """The branch from an end of the range (``start(lam)`` its first guess at lam) or, with ``start_tangent``,
+        from a branch point at lam0 (``start()`` the point)."""
         previous = self.stored.get((nu, lam0))
+        if start_tangent is None:  # from an end of the range through it, the start moved out if need be
+            beyond = [b for (n, lam), b in self.stored.items()
+                      if n == nu and (lam < settings.lam_min if direction > 0 else lam > settings.lam_max)]
+            return continue_through(problem, start, settings, direction, monitor, progress,
+                                    resume=previous or (beyond[0] if beyond else None))
         x0 = start() if previous is None else None
         return continue_branch(problem, x0, lam0, settings, direction, monitor, progress, start_tangent,
                                resume=previous)
@@ -131,7 +138,7 @@ def _shooting_responses(model: Model, omega_min: float, omega_max: float, steps:
     problem = ShootingProblem(shooting, p)
     measures = _OrbitMeasures(model, steps, events)
     trace = _Tracer(resume)
-    branch = trace(nu, problem, lambda: spread_over_segments(shooting, shooting_start(model, lam0, p, steps), lam0, p),
+    branch = trace(nu, problem, lambda lam: spread_over_segments(shooting, shooting_start(model, lam, p, steps), lam, p),
                    lam0, settings, 1 if direction == "up" else -1, problem.multipliers, progress)
     responses = [_package(model, shooting, branch, p, measures, tol=tol)]
     if branch.status == "interrupted":

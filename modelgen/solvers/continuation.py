@@ -43,9 +43,13 @@ class Problem(Protocol):
     """What the driver continues: a residual R(x, lam) = 0 and its Jacobians (dR/dx, dR/dlam). A problem may
     also offer ``multipliers(x, lam)`` (stability and the bifurcation events) and ``accept(x, lam)``."""
 
-    def residual(self, x: np.ndarray, lam: float) -> np.ndarray: ...
+    def residual(self, x: np.ndarray, lam: float) -> np.ndarray:
+        """R(x, lam), shape (n,)."""
+        ...
 
-    def jacobian(self, x: np.ndarray, lam: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
+    def jacobian(self, x: np.ndarray, lam: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(R, dR/dx, dR/dlam) at (x, lam), shapes (n,), (n, n), (n,)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -462,9 +466,13 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
                 multipliers = None
                 shortest = ds < 16 * settings.ds_min
                 if settings.geometric:
-                    multipliers = monitor(*c.split(u_new)) if monitor is not None else None
-                    growth, refused = _geometric_growth(settings, points[-1], t_new, multipliers, iterations,
+                    # the guards that need no multipliers first: a step they refuse costs no stability
+                    growth, refused = _geometric_growth(settings, points[-1], t_new, None, iterations,
                                                         c.split(u_new)[0], c.x_unit)
+                    if monitor is not None and not refused:
+                        multipliers = monitor(*c.split(u_new))
+                        growth, refused = _geometric_growth(settings, points[-1], t_new, multipliers, iterations,
+                                                            c.split(u_new)[0], c.x_unit)
                 else:
                     refused = False
                 # a step may not pass the lam of a known branch point: a branch that arrives at the tip of a
@@ -522,6 +530,89 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
             factor = np.clip(settings.target_iterations / max(iterations, 1), 0.5, 2.0)
         ds = float(np.clip(ds * factor, settings.ds_min, settings.ds_max))
     return Branch(tuple(points), tuple(events), status, message, DriverState(u, ds, curvature, reference))
+
+
+def continue_through(problem: Problem, start: Callable[[float], np.ndarray], settings: Settings,
+                     direction: int = 1, monitor: Callable | None = None,
+                     progress: Callable[[int, float], None] | None = None, resume: Branch | None = None,
+                     first: float | None = None, extensions: int = 2,
+                     stop: Callable[[], str | None] = interrupt.reason) -> Branch:
+    """:func:`continue_branch` through the range from its lower end (``direction`` 1) or its upper end.
+
+    A start inside a stretch of several solutions (between two folds, one of them beyond the end) sees
+    only part of it: the branch turns at the fold inside and leaves through the end it started from, or it
+    never meets a fold at all (it started on the solution that goes on through the range), and either way
+    the stretch inside the range is missed. So the branch is first probed from its start away from the
+    range, without stability: a probe that turns and comes back past the start, or a branch that leaves
+    through its start end, moves the start out (by the range's width, at most half a positive lower end, which stays above a quarter of itself;
+    ``extensions`` times at most) and the branch is traced again from there. The first trace that crosses the range is returned; if none does, the one that
+    covers most of it. ``start(lam)`` is the first guess at a start; ``first`` the lam a trace of this
+    problem started from before (``resume``'s, by default): the trace begins at that start, unprobed.
+    """
+    width = settings.lam_max - settings.lam_min
+    positive = direction > 0 and settings.lam_min > 0  # a frequency, say: it stays positive
+    step = min(width, 0.5 * settings.lam_min) if positive else width
+
+    def widened(level: int) -> Settings:
+        if direction > 0:
+            lower = settings.lam_min - level * step
+            return replace(settings, lam_min=max(lower, 0.25 * settings.lam_min) if positive else lower)
+        return replace(settings, lam_max=settings.lam_max + level * step)
+
+    def start_of(level: int) -> float:
+        return widened(level).lam_min if direction > 0 else widened(level).lam_max
+
+    def trace(level: int, resume: Branch | None = None) -> Branch:
+        lam0 = start_of(level)
+        return continue_branch(problem, None if resume is not None else start(lam0), lam0, widened(level),
+                               direction, monitor, progress, resume=resume, stop=stop)
+
+    def backs_out(branch: Branch) -> bool:
+        last = branch.points[-1].lam if branch.points else settings.lam_min
+        return branch.status == "completed" and (last < settings.lam_min if direction > 0 else last > settings.lam_max)
+
+    def reach(branch: Branch) -> float:  # how far into the range the branch got
+        lams = [pt.lam for pt in branch.points] or [start_of(0)]
+        return max(lams) - settings.lam_min if direction > 0 else settings.lam_max - min(lams)
+
+    first = resume.points[0].lam if first is None and resume is not None and resume.points else first
+    level = 0 if first is None else next((k for k in range(extensions + 1) if start_of(k) == first), 0)
+    traced: dict[int, Branch] = {}
+    if first is not None or not _between_folds(problem, start(start_of(0)), start_of(0), settings, direction,
+                                               step, stop):
+        traced[level] = trace(level, resume)
+        if not backs_out(traced[level]):
+            return traced[level]
+    while level < extensions and start_of(level + 1) != start_of(level):
+        level += 1
+        try:
+            traced[level] = trace(level)
+        except SolveError:  # no start found out there: what was traced so far stands
+            break
+        if not backs_out(traced[level]) or traced[level].status == "interrupted":
+            return traced[level]
+    if 0 not in traced and first is None:
+        traced[0] = trace(0)
+    return max(sorted(traced.items()), key=lambda item: reach(item[1]))[1]
+
+
+def _between_folds(problem: Problem, x0: np.ndarray, lam0: float, settings: Settings, direction: int,
+                   width: float, stop: Callable[[], str | None]) -> bool:
+    """Whether the branch through (x0, lam0), traced away from the range (without stability), turns and comes
+    back past lam0 within ``width``: then lam0 lies between two folds, the nearer one behind the start."""
+    if direction > 0:
+        lower = lam0 - width
+        behind = replace(settings, lam_min=max(lower, 0.25 * lam0) if lam0 > 0 else lower, lam_max=lam0)
+    else:
+        behind = replace(settings, lam_min=lam0, lam_max=lam0 + width)
+    if not behind.lam_min < behind.lam_max:
+        return False
+    try:
+        probe = continue_branch(problem, x0, lam0, behind, -direction, stop=stop)
+    except SolveError:
+        return False  # the start itself fails: the trace says so
+    last = probe.points[-1].lam if probe.points else lam0
+    return probe.status == "completed" and (last > lam0 if direction > 0 else last < lam0)
 
 
 def _geometric_growth(settings: Settings, before: Point, t_new: np.ndarray, multipliers,
