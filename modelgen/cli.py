@@ -677,8 +677,11 @@ def _response_lines(response, label: str, parameter: str | None = None, wording=
 
     wording = wording or Wording(gear=True, scaled=True, units={})
     first = next(iter(response.points[0].coordinates)) if response.points else "?"
-    lines = [f"model {response.model}: {label}; {len(response.points)} points; {response.status}: {response.message}"]
-    if covered is not None and not covered.complete:
+    short = covered is not None and not covered.complete
+    # a branch that ended as asked but short of the range: the next line says how short and why
+    status = "partial coverage" if short and response.status == "completed" else response.status
+    lines = [f"model {response.model}: {label}; {len(response.points)} points; {status}: {response.message}"]
+    if short:
         lines.append(f"{covered.message}; {covered.remedy}")
     for e in response.events:
         where = (wording.frequency(e.f_hz, e.omega) if not parameter else

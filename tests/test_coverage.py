@@ -48,6 +48,7 @@ def test_clearance_oscillator_coverage_in_text_and_json(capsys):
     assert main(argv) == 0
     text = capsys.readouterr().out
     assert "covered only 0.5-0.56" in text and "start from the high end (--down)" in text
+    assert "points; partial coverage: left the range" in text.splitlines()[0]
     assert main(argv + ["--down", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["covered"]["complete"] is True
 
