@@ -544,14 +544,16 @@ def continue_through(problem: Problem, start: Callable[[float], np.ndarray], set
     never meets a fold at all (it started on the solution that goes on through the range), and either way
     the stretch inside the range is missed. So the branch is first probed from its start away from the
     range, without stability: a probe that turns and comes back past the start, or a branch that leaves
-    through its start end, moves the start out (by the range's width, at most half a positive lower end, which stays above a quarter of itself;
-    ``extensions`` times at most) and the branch is traced again from there. The first trace that crosses the range is returned; if none does, the one that
-    covers most of it. ``start(lam)`` is the first guess at a start; ``first`` the lam a trace of this
-    problem started from before (``resume``'s, by default): the trace begins at that start, unprobed.
+    through its start end, moves the start out (by the range's width, at most half a positive lower end,
+    which stays above a quarter of itself; ``extensions`` times at most) and the branch is traced again
+    from there. The first trace that crosses the range is returned; if none does, the one that covers most
+    of it. ``start(lam)`` is the first guess at a start (asked once per start); ``first`` the lam a trace of
+    this problem started from before (``resume``'s, by default): the trace begins at that start, unprobed.
     """
     width = settings.lam_max - settings.lam_min
     positive = direction > 0 and settings.lam_min > 0  # a frequency, say: it stays positive
     step = min(width, 0.5 * settings.lam_min) if positive else width
+    guesses: dict[float, np.ndarray] = {}
 
     def widened(level: int) -> Settings:
         if direction > 0:
@@ -562,9 +564,14 @@ def continue_through(problem: Problem, start: Callable[[float], np.ndarray], set
     def start_of(level: int) -> float:
         return widened(level).lam_min if direction > 0 else widened(level).lam_max
 
+    def guess(lam: float) -> np.ndarray:  # a start costs a time integration: once for the probe and the trace
+        if lam not in guesses:
+            guesses[lam] = start(lam)
+        return guesses[lam]
+
     def trace(level: int, resume: Branch | None = None) -> Branch:
         lam0 = start_of(level)
-        return continue_branch(problem, None if resume is not None else start(lam0), lam0, widened(level),
+        return continue_branch(problem, None if resume is not None else guess(lam0), lam0, widened(level),
                                direction, monitor, progress, resume=resume, stop=stop)
 
     def backs_out(branch: Branch) -> bool:
@@ -578,8 +585,10 @@ def continue_through(problem: Problem, start: Callable[[float], np.ndarray], set
     first = resume.points[0].lam if first is None and resume is not None and resume.points else first
     level = 0 if first is None else next((k for k in range(extensions + 1) if start_of(k) == first), 0)
     traced: dict[int, Branch] = {}
-    if first is not None or not _between_folds(problem, start(start_of(0)), start_of(0), settings, direction,
-                                               step, stop):
+    # the probe runs over the stretch the first move would add: from the start to the next start out
+    behind = replace(settings, lam_min=start_of(1), lam_max=start_of(0)) if direction > 0 else \
+        replace(settings, lam_min=start_of(0), lam_max=start_of(1))
+    if first is not None or not _between_folds(problem, guess(start_of(0)), start_of(0), behind, direction, stop):
         traced[level] = trace(level, resume)
         if not backs_out(traced[level]):
             return traced[level]
@@ -596,15 +605,10 @@ def continue_through(problem: Problem, start: Callable[[float], np.ndarray], set
     return max(sorted(traced.items()), key=lambda item: reach(item[1]))[1]
 
 
-def _between_folds(problem: Problem, x0: np.ndarray, lam0: float, settings: Settings, direction: int,
-                   width: float, stop: Callable[[], str | None]) -> bool:
-    """Whether the branch through (x0, lam0), traced away from the range (without stability), turns and comes
-    back past lam0 within ``width``: then lam0 lies between two folds, the nearer one behind the start."""
-    if direction > 0:
-        lower = lam0 - width
-        behind = replace(settings, lam_min=max(lower, 0.25 * lam0) if lam0 > 0 else lower, lam_max=lam0)
-    else:
-        behind = replace(settings, lam_min=lam0, lam_max=lam0 + width)
+def _between_folds(problem: Problem, x0: np.ndarray, lam0: float, behind: Settings, direction: int,
+                   stop: Callable[[], str | None]) -> bool:
+    """Whether the branch through (x0, lam0), traced over ``behind`` away from the range (without stability),
+    turns and comes back past lam0: then lam0 lies between two folds, the nearer one behind the start."""
     if not behind.lam_min < behind.lam_max:
         return False
     try:
