@@ -113,3 +113,34 @@ def test_the_rate_probed_at_the_worst_orbit_is_the_rate_of_the_whole_branch(seed
     p = model.casadi.parameter_vector(lo)
     probed = _observed_rate(model, harmonic_balance(model, 5), coarse, p, 10, None, 1, True)
     assert 2.0 < whole < 4.5 and probed == pytest.approx(whole, rel=0.15), (probed, whole)
+
+
+def test_a_try_beyond_the_tolerance_goes_on_without_stability_and_the_retrace_has_it_everywhere(seed_case_1,
+                                                                                                 monkeypatch):
+    """With --tol a try that will be traced again (a point beyond the tolerance) drops its stability from that
+    point on; the try that is kept has multipliers at every point and gives the folds of a direct trace at
+    its H."""
+    from collections import Counter
+
+    from modelgen.analyses.hb import frequency_response
+    from modelgen.solvers.hb import HarmonicBalance
+
+    model = seed_case_1
+    lo, hi = model.omega_from_hz(1300), model.omega_from_hz(1500)
+    calls: Counter = Counter()
+    multipliers = HarmonicBalance.multipliers
+
+    def counted(self, X, omega, p):
+        calls[self.harmonics] += 1
+        return multipliers(self, X, omega, p)
+
+    monkeypatch.setattr(HarmonicBalance, "multipliers", counted)
+    adapted = frequency_response(model, lo, hi, harmonics=3, tol=1e-5)
+    coarse_calls = calls[3]
+    coarse = frequency_response(model, lo, hi, harmonics=3, tol=None)
+    H = adapted.harmonics
+    assert H > 3 and adapted.within_tolerance
+    assert all(pt.stable is not None for pt in adapted.points)
+    assert coarse_calls < 0.5 * (calls[3] - coarse_calls) and coarse.max_error > 1e-5
+    direct = frequency_response(model, lo, hi, harmonics=H, tol=None)
+    assert np.allclose([e.omega for e in adapted.folds], [e.omega for e in direct.folds], rtol=1e-9, atol=0)

@@ -149,6 +149,41 @@ def test_a_start_outside_the_s_is_traced_as_it_is():
     assert [pt.lam for pt in through.points] == [pt.lam for pt in plain.points]
 
 
+class Monitored(Circle):
+    """The circle with a constant multiplier, counting the monitor's calls."""
+
+    def __init__(self):
+        self.calls = 0
+
+    def multipliers(self, x, lam):
+        self.calls += 1
+        return np.array([0.5 + 0.0j])
+
+
+def test_the_monitor_is_dropped_after_the_first_point_refused_and_a_resume_drops_it_there_too():
+    settings = Settings(-2, 2, ds=0.05, ds_max=0.1, max_steps=60)
+    keep = lambda point: point.lam < 0.5  # noqa: E731
+    problem = Monitored()
+    whole = continue_branch(problem, np.array([-1.0]), 0.0, settings, 1, problem.multipliers, keep_monitoring=keep)
+    first = next(k for k, pt in enumerate(whole.points) if pt.lam >= 0.5)
+    assert all(pt.multipliers is not None for pt in whole.points[:first + 1])
+    assert first + 1 < len(whole.points) and all(pt.multipliers is None for pt in whole.points[first + 1:])
+    assert problem.calls == first + 1  # no multipliers asked for a point after it
+
+    def stop_at_step(k: int):
+        asked = iter(range(10**6))
+        return lambda: "test" if next(asked) == k else None
+
+    for steps in (first - 3, first + 4):  # interrupted before the monitor is dropped, and after
+        part = continue_branch(problem, np.array([-1.0]), 0.0, settings, 1, problem.multipliers,
+                               stop=stop_at_step(steps), keep_monitoring=keep)
+        resumed = continue_branch(problem, None, 0.0, settings, 1, problem.multipliers, resume=part,
+                                  keep_monitoring=keep)
+        assert part.status == "interrupted" and len(resumed.points) == len(whole.points)
+        for a, b in zip(resumed.points, whole.points):
+            assert np.array_equal(a.x, b.x) and a.lam == b.lam and (a.multipliers is None) == (b.multipliers is None)
+
+
 class Broken:
     """A residual with no solution beyond lam = 0.5: continuation must stall there and keep what it had."""
 

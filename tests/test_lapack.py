@@ -49,3 +49,30 @@ def test_solutions_are_new_arrays(backend):
 def test_singular_or_non_finite_matrices_raise(backend, matrix):
     with pytest.raises(np.linalg.LinAlgError):
         LU(matrix, backend)
+
+
+def test_a_matrix_given_up_is_factored_in_place_and_one_kept_is_copied(backend):
+    rng = np.random.default_rng(3)
+    M = rng.standard_normal((60, 60)) + 60 * np.eye(60)
+    b = rng.standard_normal(60)
+    kept = M.copy()
+    assert np.array_equal(LU(kept, backend).solve(b), LU(M.copy(), backend, overwrite=True).solve(b))
+    assert np.array_equal(kept, M)  # without overwrite the caller's matrix is left alone
+
+
+def test_a_large_factorisation_on_several_threads_solves_as_on_one(monkeypatch):
+    """From PARALLEL unknowns on the process's cores: the factors solve to rounding, with the same determinant."""
+    if not lapack.available():
+        pytest.skip("no LAPACK symbols in NumPy's BLAS library here")
+    rng = np.random.default_rng(5)
+    n = lapack.PARALLEL
+    M = rng.standard_normal((n, n))
+    b = rng.standard_normal(n)
+    monkeypatch.setattr(lapack, "_threads", lambda: 2)
+    several = LU(M)
+    monkeypatch.setattr(lapack, "_threads", lambda: 1)
+    one = LU(M)
+    scale = np.abs(M).sum(axis=1).max() * np.abs(several.solve(b)).max()
+    assert np.abs(M @ several.solve(b) - b).max() < 1e-12 * scale
+    assert np.allclose(several.solve(b), one.solve(b), rtol=1e-9, atol=1e-9 * np.abs(one.solve(b)).max())
+    assert several.sign == one.sign and several.log_abs_det == pytest.approx(one.log_abs_det, rel=1e-12)

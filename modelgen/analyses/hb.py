@@ -73,7 +73,9 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
     solver branch of an interrupted run with the same arguments, continued from its last point. Every point
     and event carries its error estimate (:class:`~modelgen.solvers.accuracy.HBAccuracy`); with ``tol`` the
     branch is traced again with more harmonics (``harmonics`` is the first try) until the largest estimate
-    is within it, or ``max_harmonics`` or the memory is reached (the response then says it is not).
+    is within it, or ``max_harmonics`` or the memory is reached (the response then says it is not); a try
+    goes on without stability from its first point beyond the tolerance (it will be traced again), and a
+    resumed try goes on through the tries that follow it.
     """
     if not (np.isfinite(omega_min) and np.isfinite(omega_max)) or omega_min <= 0 or omega_min >= omega_max:
         raise SolveError(f"need 0 < omega_min < omega_max, got {omega_min:g}, {omega_max:g}")
@@ -84,32 +86,50 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
     ds = min(ds if ds is not None else ds_max, ds_max)
     settings = Settings(lam_min=omega_min, lam_max=omega_max, ds=ds, ds_max=ds_max, max_steps=max_steps,
                         geometric=True)
-    H, first = harmonics, None
+    H, first, watch = harmonics, None, stability and tol is not None
     while True:
         hb = harmonic_balance(model, H, samples, nu, compiled, stability_method)
         problem = HBProblem(hb, p)
+        accuracy = HBAccuracy(hb)
+        beyond: list[float] = []
 
         def guess(lam: float) -> np.ndarray:
             # ``start`` belongs to the first start of the range (the caller's) or of the last try (a retrace)
             given = start is not None and lam == (lam0 if first is None else first)
             return start if given else starting_guess(model, hb, lam, p)
 
+        def within(point) -> bool:
+            # a point beyond the tolerance: the branch is traced again with more harmonics, so from there on it
+            # is traced without stability (its monodromies, midpoint tests and event locations)
+            if accuracy(point.x, point.lam, p).error <= tol:
+                return True
+            beyond.append(point.lam)
+            return False
+
         branch = continue_through(problem, guess, settings, 1 if direction == "up" else -1,
-                                  problem.multipliers if stability else None, progress, resume=resume, first=first)
+                                  problem.multipliers if stability else None, progress, resume=resume, first=first,
+                                  keep_monitoring=within if watch else None)
+        resume = None  # a resumed trace goes on through the tries as the uninterrupted run would
         response = package_branch(model, branch, p, None, _Measures(model, hb), hb.harmonics, hb.samples, hb.nu,
-                                  accuracy=HBAccuracy(hb), tolerance=tol)
-        if tol is None or resume is not None or not branch.ok or response.within_tolerance is not False:
+                                  accuracy=accuracy, tolerance=tol)
+        if tol is None or response.within_tolerance is not False or branch.status == "interrupted" or \
+                (not branch.ok and not beyond):
             return response
-        following = more_resolution(H, response.max_error, tol, HB_RATE, max_harmonics)
+        following = more_resolution(H, response.max_error, tol, HB_RATE, max_harmonics) if branch.ok else None
+        if following is not None:
+            rate = _observed_rate(model, hb, response, p, following, samples, nu, compiled)
+            if rate is not None:  # the rate this orbit shows: a branch traced once more, not at every guess
+                following = more_resolution(H, response.max_error, tol, rate, max_harmonics) or following
+            try:
+                harmonic_balance(model, following, None, nu, compiled, stability_method)  # fits in memory?
+            except SolveError:
+                following = None
         if following is None:
-            return response
-        rate = _observed_rate(model, hb, response, p, following, samples, nu, compiled)
-        if rate is not None:  # the rate this orbit shows: a branch traced once more, not at every guess
-            following = more_resolution(H, response.max_error, tol, rate, max_harmonics) or following
-        try:
-            harmonic_balance(model, following, None, nu, compiled, stability_method)  # fits in memory?
-        except SolveError:
-            return response
+            if not beyond:
+                return response
+            # no finer try (the limit, the memory, a failure): this one again, with stability all the way
+            watch, start, first = False, branch.points[0].x, branch.points[0].lam
+            continue
         # the next try starts from this one's first orbit, its series extended by zeros
         start, first = pad_harmonics(branch.points[0].x, hb.n_dof, H, following), branch.points[0].lam
         H, samples = following, None

@@ -294,12 +294,18 @@ class _Corrector:
     def linearize(self, u, previous, keep: bool = False) -> Linearization:
         """The bordered Jacobian at u factored once: the tangent there (or ``previous`` kept, if ``keep``), the
         determinant with that tangent as its last row, and the solves of the next step's corrector."""
-        _, A = self.augmented(u)
+        x, lam = self.split(u)
+        _, Jx, Jl = self.problem.jacobian(x, lam)
         previous = np.asarray(previous, dtype=float)
+        n = len(Jl)
+        M = np.empty((n + 1, n + 1))  # built and factored in place: a copy of 1100 unknowns costs 2 ms
+        np.multiply(Jx, self.x_unit, out=M[:n, :n])
+        np.multiply(Jl, self.lam_unit, out=M[:n, n])
+        M[n] = previous
         try:
-            return Linearization(LU(np.vstack([A, previous])), previous, keep)
+            return Linearization(LU(M, overwrite=True), previous, keep)
         except np.linalg.LinAlgError:  # exactly on a branch point, or not finite: no factors to reuse
-            return Linearization.singular(A, previous, keep)
+            return Linearization.singular(self.augmented(u)[1], previous, keep)
 
     def correct(self, u_pred, t, linearization: Linearization | None = None, newton: bool = True):
         """[R(u); t . (u - u_pred)] = 0 by Broyden's method from the ``linearization`` at the last point (one
@@ -322,7 +328,9 @@ class _Corrector:
         size = self._size(u)
         if step >= self.settings.newton_tol * size:
             return False
-        R, _ = self.augmented(u)  # the Jacobian here serves the tangent next
+        # the residual alone: a point that is not accepted (a midpoint test, a refused step) needs no
+        # Jacobian, which on a large harmonic balance costs twenty residuals
+        R = self.problem.residual(*self.split(u))
         return bool(_max_abs(R) < 1e3 * self.settings.newton_tol * size)
 
     def _broyden(self, u_pred, t, linearization: Linearization):
@@ -406,7 +414,8 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
                     direction: int = 1, monitor: Callable | None = None,
                     progress: Callable[[int, float], None] | None = None,
                     start_tangent: np.ndarray | None = None, resume: Branch | None = None,
-                    stop: Callable[[], str | None] = interrupt.reason) -> Branch:
+                    stop: Callable[[], str | None] = interrupt.reason,
+                    keep_monitoring: Callable[[Point], bool] | None = None) -> Branch:
     """Trace a branch from (x0, lam0) toward increasing (direction=1) or decreasing lam.
 
     With ``start_tangent`` (x-part and lam-part, unscaled lam) the start is
@@ -420,6 +429,12 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
     settings, exact to the bit) goes on from its last point, tangent and step
     size, as the uninterrupted run would have (x0 and lam0 are then unused); a
     branch that ended otherwise is returned as it is.
+
+    ``keep_monitoring(point)`` is asked at every point kept (and at the points
+    of a resumed branch): from the first point it says False for, the branch
+    goes on without ``monitor`` (a branch that will be traced again, say, whose
+    stability is not wanted). The decision rests on the points kept alone, so a
+    resumed branch drops the monitor where the uninterrupted one did.
     """
     if resume is not None and resume.status != "interrupted":
         return resume
@@ -434,6 +449,8 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
             raise SolveError("this branch cannot be resumed: it has no driver state, or its problem keeps "
                              "a state of its own along the branch")
         points, events = list(resume.points), list(resume.events)
+        if keep_monitoring is not None and not all(keep_monitoring(pt) for pt in points):
+            monitor = None
         u, reference = resume.state.u, resume.state.reference
         linear = c.linearize(u, points[-1].tangent if reference is None else reference, keep=reference is None)
         ds, curvature = resume.state.ds, resume.state.curvature
@@ -441,6 +458,8 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
         points, events, ds = [], [], settings.ds
         u, reference, linear = _start(c, x0, lam0, settings, direction, start_tangent)
         points.append(_point(c, u, linear, 0, monitor))
+        if keep_monitoring is not None and not keep_monitoring(points[-1]):
+            monitor = None
         curvature = None  # (t - t_previous) / ds_previous: a second-order predictor from the last step
     t = linear.tangent
     left_start = any(abs(pt.lam - points[0].lam) >= settings.fold_window for pt in points)
@@ -461,10 +480,14 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
             first = False
             if result is not None:
                 u_new, iterations = result
+                shortest = ds < 16 * settings.ds_min
+                if not shortest and _refused_without_tangent(c, settings, points[-1], u, u_new, h, t):
+                    result = None  # no factors, no multipliers for a step refused on its end point alone
+                    ds /= 2
+                    continue
                 linear_new = c.linearize(u_new, t)
                 t_new = linear_new.tangent
                 multipliers = None
-                shortest = ds < 16 * settings.ds_min
                 if settings.geometric:
                     # the guards that need no multipliers first: a step they refuse costs no stability
                     growth, refused = _geometric_growth(settings, points[-1], t_new, None, iterations,
@@ -475,19 +498,12 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
                                                             c.split(u_new)[0], c.x_unit)
                 else:
                     refused = False
-                # a step may not pass the lam of a known branch point: a branch that arrives at the tip of a
-                # pitchfork turns there (a fold in lam, relabelled below); one that passes it has jumped onto
-                # the branch it meets
-                lam_new = u_new[-1] * c.lam_unit
-                refused = refused or any((points[-1].lam - lam) * (lam_new - lam) < 0 for lam in settings.stop_at_lam)
                 if settings.geometric and not (refused or shortest) and \
                         _near_critical(points[-1], t_new, multipliers, settings.midpoint_zone):
                     refused = _midpoint_refuses(c, u, t, h, curvature, linear, points[-1], t_new, multipliers,
                                                 monitor, settings.guard_floor, settings.midpoint_zone)
-                # Branch jumping: Newton converged far from the predictor, or the branch turned sharply within
-                # one step (a fold stepped over onto the other side). Halve the step until neither happens.
-                if shortest or (_norm(u_new - u - h * t) <= settings.max_correction * h
-                                and abs(float(np.dot(t, t_new))) >= settings.min_tangent_cos and not refused):
+                # a fold stepped over onto the other side: the branch turned sharply within one step
+                if shortest or (abs(float(np.dot(t, t_new))) >= settings.min_tangent_cos and not refused):
                     break
                 result = None
             ds /= 2
@@ -504,6 +520,8 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
         new_events = _unique_kinds([_known_branch_point(e, settings) for e in new_events])
         events += new_events
         points.append(new_point)
+        if monitor is not None and keep_monitoring is not None and not keep_monitoring(new_point):
+            monitor = None
         left_start = left_start or abs(new_point.lam - points[0].lam) >= settings.fold_window
         if hasattr(problem, "accept"):  # a problem with its own state along the branch (bordering vectors)
             problem.accept(new_point.x, new_point.lam)
@@ -536,7 +554,8 @@ def continue_through(problem: Problem, start: Callable[[float], np.ndarray], set
                      direction: int = 1, monitor: Callable | None = None,
                      progress: Callable[[int, float], None] | None = None, resume: Branch | None = None,
                      first: float | None = None, extensions: int = 2,
-                     stop: Callable[[], str | None] = interrupt.reason) -> Branch:
+                     stop: Callable[[], str | None] = interrupt.reason,
+                     keep_monitoring: Callable[[Point], bool] | None = None) -> Branch:
     """:func:`continue_branch` through the range from its lower end (``direction`` 1) or its upper end.
 
     A start inside a stretch of several solutions (between two folds, one of them beyond the end) sees
@@ -549,6 +568,7 @@ def continue_through(problem: Problem, start: Callable[[float], np.ndarray], set
     from there. The first trace that crosses the range is returned; if none does, the one that covers most
     of it. ``start(lam)`` is the first guess at a start (asked once per start); ``first`` the lam a trace of
     this problem started from before (``resume``'s, by default): the trace begins at that start, unprobed.
+    ``keep_monitoring``: as in :func:`continue_branch`, for every trace.
     """
     width = settings.lam_max - settings.lam_min
     positive = direction > 0 and settings.lam_min > 0  # a frequency, say: it stays positive
@@ -572,7 +592,8 @@ def continue_through(problem: Problem, start: Callable[[float], np.ndarray], set
     def trace(level: int, resume: Branch | None = None) -> Branch:
         lam0 = start_of(level)
         return continue_branch(problem, None if resume is not None else guess(lam0), lam0, widened(level),
-                               direction, monitor, progress, resume=resume, stop=stop)
+                               direction, monitor, progress, resume=resume, stop=stop,
+                               keep_monitoring=keep_monitoring)
 
     def backs_out(branch: Branch) -> bool:
         last = branch.points[-1].lam if branch.points else settings.lam_min
@@ -641,6 +662,22 @@ def _geometric_growth(settings: Settings, before: Point, t_new: np.ndarray, mult
             guards += [_bound(mu_a, mu_b, 1.0, settings.guard_floor) for mu_a, mu_b in zip(a[near], b[near])]
     worst = min(guards)
     return min(min(aims), worst), worst < 1
+
+
+def _refused_without_tangent(c: _Corrector, settings: Settings, before: Point, u, u_new, h: float, t) -> bool:
+    """Whether a step of length h along t is refused on what its corrected end point shows alone: the corrector
+    converged far from the predictor (branch jumping), the step passes the lam of a known branch point (a branch that
+    arrives at the tip of a pitchfork turns there, one that passes it has jumped onto the branch it meets),
+    or an unknown changes by more than its bound (the geometric control's guard on the relative change)."""
+    if _norm(u_new - u - h * t) > settings.max_correction * h:
+        return True
+    lam_new = c.split(u_new)[1]
+    if any((before.lam - lam) * (lam_new - lam) < 0 for lam in settings.stop_at_lam):
+        return True
+    if not settings.geometric:
+        return False
+    change = _relative_change(before.x, c.split(u_new)[0], 0.01, c.x_unit)
+    return change > 0 and settings.max_relative_change / change < 1
 
 
 def _near_critical(before: Point, t_new: np.ndarray, multipliers, zone: float) -> bool:
@@ -813,21 +850,33 @@ def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor,
     best = after
     side, s_previous = 0, None
     tol = c.settings.locate_tol * max(ds, 1e-12)
+    # the test function of a period doubling or Neimark-Sacker point is in the multipliers: the tangent and the
+    # determinant (a factorisation) are needed at the located point only; a fold's and a branch point's are
+    # in the linearisation, and the multipliers are needed at the located point only
+    multipliers_only = kind in ("period-doubling", "neimark-sacker")
+    located, u_best = True, None
     for _ in range(60):
         s = secant(a, f_a, b, f_b)
         result = c.correct(u + s * t, t, linear)
         if result is None:
-            return _with_multipliers(best, monitor), False
-        u_s, iterations = result
-        # a fold's test function is the tangent: the multipliers are needed at the located point only
-        best = _point(c, u_s, c.linearize(u_s, t), iterations, monitor if kind != "fold" else None)
+            located = False
+            break
+        u_best, iterations = result
+        if multipliers_only:
+            x_s, lam_s = c.split(u_best)
+            best = Point(x_s, lam_s, t, iterations, monitor(x_s, lam_s))
+        else:
+            best = _point(c, u_best, c.linearize(u_best, t), iterations, None)
         f_s = _test_value(best, kind, before)
         if abs(b - a) < tol or abs(f_s) <= TEST_ACCURACY.get(kind, 0.0) or \
                 (s_previous is not None and abs(s - s_previous) < tol):
             break
         a, f_a, b, f_b, side = illinois_update(a, f_a, b, f_b, s, f_s, side)
         s_previous = s
-    return _with_multipliers(best, monitor), True
+    if multipliers_only and best is not after:
+        linearization = c.linearize(u_best, t)
+        best = replace(best, tangent=linearization.tangent, bordered=linearization.bordered)
+    return _with_multipliers(best, monitor), located
 
 
 def _with_multipliers(point: Point, monitor) -> Point:

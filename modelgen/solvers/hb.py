@@ -232,7 +232,7 @@ class HarmonicBalance(OnKernel):
         grid = 2 * np.pi * np.arange(self.root_grid) / self.root_grid
         self._cache.update(
             D=derivative_matrix(H), D2=derivative_matrix(H) @ derivative_matrix(H),
-            KD2=np.kron(np.eye(self.n_dof), derivative_matrix(H) @ derivative_matrix(H)),
+            KD2_diagonal=np.tile(np.diag(derivative_matrix(H) @ derivative_matrix(H)), self.n_dof),
             uniform=uniform, uniform_weights=np.full(N, 2 * np.pi / N), uniform_basis=basis(H, uniform),
             grid=grid, grid_basis=basis(H, grid), scale=np.r_[1 / (2 * np.pi), np.full(2 * H, 1 / np.pi)],
             affine=_affine_switches(self.kernel),
@@ -460,8 +460,9 @@ class HarmonicBalance(OnKernel):
             g = self.kernel.batch(BATCH_RHS, tau, states, p)[:, n:]
             R = (w**2 * (self._cache["D2"] @ C) - P @ g).T.ravel()
         J = self.kernel.batch(BATCH_JAC, tau, states, p)
-        JX = -projected_jacobian(J[:, n:, :n], J[:, n:, n:], P, E, ED, w, quad.theta, quad.weights, E2) \
-            + w**2 * self._cache["KD2"]
+        JX = projected_jacobian(J[:, n:, :n], J[:, n:, n:], P, E, ED, w, quad.theta, quad.weights, E2)
+        np.negative(JX, out=JX)  # in place: at H = 32 on a planetary set each pass over JX costs 2 ms
+        JX.flat[::len(JX) + 1] += w**2 * self._cache["KD2_diagonal"]  # D^2 is diagonal
         columns = []
         for parameter in parameters:
             dp = np.zeros(len(p))
@@ -605,8 +606,12 @@ def projected_jacobian(gy, gv, P, E, ED, w: float, theta, weights, E2: np.ndarra
     G0 = G[0]
     varying = np.any(np.abs(G - G0) > 1e-13 * (1 + np.abs(G0)), axis=0)   # (n, 2n)
     PE, PED = P @ E, w * (P @ ED)
-    out = (G0[:, None, :n, None] * PE[None, :, None, :]      # rows (i, k), columns (q, l)
-           + G0[:, None, n:, None] * PED[None, :, None, :]).reshape(n * m, n * m)
+    out = np.zeros((n, m, n, m))                               # rows (i, k), columns (q, l)
+    pairs = np.nonzero((G0[:, :n] != 0) | (G0[:, n:] != 0))    # the (i, q) blocks the constant part fills
+    if len(pairs[0]):
+        out[pairs[0], :, pairs[1], :] = (G0[:, :n][pairs][:, None, None] * PE
+                                         + G0[:, n:][pairs][:, None, None] * PED)
+    out = out.reshape(n * m, n * m)
     rows, cols = np.nonzero(varying)
     if len(rows):
         out = out.reshape(n, m, n, m)

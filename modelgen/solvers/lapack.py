@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import os
 
 import numpy as np
 
@@ -63,6 +64,31 @@ def available() -> bool:
     return _lapack() is not None
 
 
+# from this size on a factorisation runs on every core the process may use (the continuation driver keeps BLAS
+# to one thread otherwise): measured for n = 1106, 28 ms on one thread and 17.6 ms on two with the second core
+# free (33 ms with it busy); at n = 600 two threads gain 15 %
+PARALLEL = 800
+
+
+@functools.cache
+def _threads() -> int:
+    """Threads for a large factorisation: what OPENBLAS_NUM_THREADS or OMP_NUM_THREADS say, else the cores
+    this process may run on (at most 8)."""
+    for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
+        value = os.environ.get(variable, "").strip()
+        if value.isdigit() and int(value) > 0:
+            return int(value)
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(8, cores))
+
+
+@functools.cache
+def _controller():
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
 # below this size an explicit inverse (then a matrix-vector product per solve) beats the ctypes calls: measured
 # for one factorisation and 12 solves, 35 (inverse) against 76 us (LAPACK) at n = 8, about even at n = 40,
 # 0.59 against 0.19 ms at n = 107
@@ -73,12 +99,14 @@ class LU:
     """LU factors (partial pivoting) of a square matrix: solves with it, sign and log|det|.
 
     ``lapack``: the routines to factor with (default: NumPy's LAPACK above SMALL unknowns, else its inverse).
-    Raises ``numpy.linalg.LinAlgError`` if the matrix is exactly singular or not finite.
+    ``overwrite``: the factors may take the place of the matrix (a C-ordered float array the caller gives
+    up), instead of a copy. Raises ``numpy.linalg.LinAlgError`` if the matrix is exactly singular or not finite.
     """
 
-    def __init__(self, matrix: np.ndarray, lapack=None):
+    def __init__(self, matrix: np.ndarray, lapack=None, overwrite: bool = False):
         # C order is the transpose in Fortran's eyes: LAPACK factors M^T, and solves with M as with its transpose
-        a = np.array(matrix, dtype=float, order="C")
+        given = isinstance(matrix, np.ndarray) and matrix.dtype == np.float64 and matrix.flags.c_contiguous
+        a = matrix if overwrite and given and matrix.flags.writeable else np.array(matrix, dtype=float, order="C")
         n = a.shape[0]
         if a.shape != (n, n) or not np.all(np.isfinite(a)):
             raise np.linalg.LinAlgError("LU needs a finite square matrix")
@@ -93,8 +121,13 @@ class LU:
         self._integer = integer
         self._n, self._one, self._info = integer(n), integer(1), integer(0)
         pivots = np.empty(n, dtype=int_dtype)
-        getrf(ctypes.byref(self._n), ctypes.byref(self._n), a.ctypes.data, ctypes.byref(self._n),
-              pivots.ctypes.data, ctypes.byref(self._info))
+        arguments = (ctypes.byref(self._n), ctypes.byref(self._n), a.ctypes.data, ctypes.byref(self._n),
+                     pivots.ctypes.data, ctypes.byref(self._info))
+        if n >= PARALLEL and _threads() > 1:
+            with _controller().limit(limits=_threads(), user_api="blas"):
+                getrf(*arguments)
+        else:
+            getrf(*arguments)
         diagonal = np.diag(a)
         if self._info.value != 0 or np.any(diagonal == 0):
             raise np.linalg.LinAlgError("singular matrix")
