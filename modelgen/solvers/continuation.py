@@ -26,6 +26,7 @@ located.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field, replace
 from functools import wraps
 from typing import Callable, Protocol
@@ -462,6 +463,7 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
             monitor = None
         curvature = None  # (t - t_previous) / ds_previous: a second-order predictor from the last step
     t = linear.tangent
+    costs = _Costs()
     left_start = any(abs(pt.lam - points[0].lam) >= settings.fold_window for pt in points)
     interrupt.keep()
     status, message = "max-steps", f"stopped after {settings.max_steps} steps"
@@ -485,15 +487,23 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
                     result = None  # no factors, no multipliers for a step refused on its end point alone
                     ds /= 2
                     continue
-                linear_new = c.linearize(u_new, t)
-                t_new = linear_new.tangent
                 multipliers = None
+                if settings.geometric and monitor is not None and costs.cheaper("monitor", "linearize"):
+                    # the multipliers are cheaper than the factors here (a large harmonic balance): their
+                    # guards first, and a step they refuse costs no factorisation
+                    multipliers = costs.timed("monitor", monitor, *c.split(u_new))
+                    if not shortest and min(_multiplier_guards(settings, points[-1], multipliers)) < 1:
+                        result = None
+                        ds /= 2
+                        continue
+                linear_new = costs.timed("linearize", c.linearize, u_new, t)
+                t_new = linear_new.tangent
                 if settings.geometric:
                     # the guards that need no multipliers first: a step they refuse costs no stability
-                    growth, refused = _geometric_growth(settings, points[-1], t_new, None, iterations,
+                    growth, refused = _geometric_growth(settings, points[-1], t_new, multipliers, iterations,
                                                         c.split(u_new)[0], c.x_unit)
-                    if monitor is not None and not refused:
-                        multipliers = monitor(*c.split(u_new))
+                    if monitor is not None and multipliers is None and not refused:
+                        multipliers = costs.timed("monitor", monitor, *c.split(u_new))
                         growth, refused = _geometric_growth(settings, points[-1], t_new, multipliers, iterations,
                                                             c.split(u_new)[0], c.x_unit)
                 else:
@@ -651,17 +661,44 @@ def _geometric_growth(settings: Settings, before: Point, t_new: np.ndarray, mult
     if x_new is not None:
         change = _relative_change(before.x, x_new, 0.01, x_scale)
         guards.append(settings.max_relative_change / change if change > 0 else np.inf)
-    if before.multipliers is not None and multipliers is not None:
-        for kind, allowed in (("period-doubling", 1), ("neimark-sacker", 2)):
-            if abs(_outside(before.multipliers, kind) - _outside(multipliers, kind)) > allowed:
-                guards.append(0.25)  # two events of one kind in a step: the locator could not tell them apart
-        a = np.sort(np.abs(before.multipliers))[::-1]
-        b = np.sort(np.abs(multipliers))[::-1]
-        if len(a) == len(b):
-            near = (a > 0.5) | (b > 0.5)
-            guards += [_bound(mu_a, mu_b, 1.0, settings.guard_floor) for mu_a, mu_b in zip(a[near], b[near])]
-    worst = min(guards)
+    worst = min(guards + _multiplier_guards(settings, before, multipliers))
     return min(min(aims), worst), worst < 1
+
+
+def _multiplier_guards(settings: Settings, before: Point, multipliers) -> list[float]:
+    """The guards on the multipliers of a step from ``before`` (see :func:`_geometric_growth`; none without
+    multipliers at both ends): each bound over the change it allows, below 1 where the step is refused."""
+    if before.multipliers is None or multipliers is None:
+        return [np.inf]
+    guards = []
+    for kind, allowed in (("period-doubling", 1), ("neimark-sacker", 2)):
+        if abs(_outside(before.multipliers, kind) - _outside(multipliers, kind)) > allowed:
+            guards.append(0.25)  # two events of one kind in a step: the locator could not tell them apart
+    a = np.sort(np.abs(before.multipliers))[::-1]
+    b = np.sort(np.abs(multipliers))[::-1]
+    if len(a) == len(b):
+        near = (a > 0.5) | (b > 0.5)
+        guards += [_bound(mu_a, mu_b, 1.0, settings.guard_floor) for mu_a, mu_b in zip(a[near], b[near])]
+    return guards or [np.inf]
+
+
+class _Costs:
+    """Running means of how long the driver's calls take, so that of two checks that can each refuse a step
+    the cheaper runs first (the decision is the same either way; the work on a refused step is not)."""
+
+    def __init__(self):
+        self.mean: dict[str, float] = {}
+
+    def timed(self, name: str, function, *arguments):
+        start = time.perf_counter()
+        result = function(*arguments)
+        seconds = time.perf_counter() - start
+        self.mean[name] = seconds if name not in self.mean else 0.8 * self.mean[name] + 0.2 * seconds
+        return result
+
+    def cheaper(self, first: str, second: str) -> bool:
+        """Whether ``first`` has been measured to take less time than ``second``."""
+        return first in self.mean and second in self.mean and self.mean[first] < self.mean[second]
 
 
 def _refused_without_tangent(c: _Corrector, settings: Settings, before: Point, u, u_new, h: float, t) -> bool:
