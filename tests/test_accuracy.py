@@ -144,3 +144,51 @@ def test_a_try_beyond_the_tolerance_goes_on_without_stability_and_the_retrace_ha
     assert coarse_calls < 0.5 * (calls[3] - coarse_calls) and coarse.max_error > 1e-5
     direct = frequency_response(model, lo, hi, harmonics=H, tol=None)
     assert np.allclose([e.omega for e in adapted.folds], [e.omega for e in direct.folds], rtol=1e-9, atol=0)
+
+
+def test_a_try_at_the_harmonic_limit_keeps_its_stability(seed_case_1):
+    """No finer try can follow one at max_harmonics: it is traced once, with stability at every point, and
+    says that it is not within the tolerance."""
+    from modelgen.analyses.hb import frequency_response
+
+    model = seed_case_1
+    lo, hi = model.omega_from_hz(1300), model.omega_from_hz(1500)
+    limited = frequency_response(model, lo, hi, harmonics=3, tol=1e-5, max_harmonics=3)
+    plain = frequency_response(model, lo, hi, harmonics=3, tol=None)
+    assert limited.harmonics == 3 and limited.within_tolerance is False
+    assert all(pt.stable is not None for pt in limited.points)
+    assert [pt.omega for pt in limited.points] == [pt.omega for pt in plain.points]
+
+
+def test_a_tolerance_run_interrupted_in_either_try_resumes_to_the_uninterrupted_result(seed_case_1):
+    """Interrupted in the try that dropped its stability, or in the finer try after it, and resumed (with
+    the H the interrupted try had, as the command line does): the result is the uninterrupted one, to the
+    bit."""
+    import signal
+
+    from modelgen.analyses.hb import frequency_response
+    from modelgen.process import interrupt
+
+    model = seed_case_1
+    lo, hi = model.omega_from_hz(1300), model.omega_from_hz(1500)
+    counts: list[int] = []
+    whole = frequency_response(model, lo, hi, harmonics=3, tol=1e-5, progress=lambda k, lam: counts.append(k))
+    first_try = next(i for i in range(1, len(counts)) if counts[i] < counts[i - 1])  # the finer try restarts
+    assert whole.harmonics > 3 and first_try > 20
+    for stop_at in (first_try // 2, first_try + 20):
+        calls = iter(range(1, 10**6))
+
+        def progress(k, lam):
+            if next(calls) == stop_at:
+                interrupt._State.signum = signal.SIGINT
+
+        with interrupt.handling():
+            part = frequency_response(model, lo, hi, harmonics=3, tol=1e-5, progress=progress)
+        assert part.status == "interrupted"
+        if stop_at < first_try:  # interrupted after the first try dropped its stability
+            assert part.harmonics == 3 and any(pt.stable is None for pt in part.points)
+        resumed = frequency_response(model, lo, hi, harmonics=part.harmonics, tol=1e-5, resume=part.solver_branch)
+        assert resumed.harmonics == whole.harmonics and len(resumed.points) == len(whole.points)
+        for a, b in zip(resumed.points, whole.points):
+            assert np.array_equal(a.x, b.x) and a.stable == b.stable
+        assert [e.omega for e in resumed.events] == [e.omega for e in whole.events]

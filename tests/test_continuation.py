@@ -184,6 +184,41 @@ def test_the_monitor_is_dropped_after_the_first_point_refused_and_a_resume_drops
             assert np.array_equal(a.x, b.x) and a.lam == b.lam and (a.multipliers is None) == (b.multipliers is None)
 
 
+class Wavering(Circle):
+    """The circle with one real multiplier whose modulus wavers about the unit circle along lam: the multiplier
+    guards refuse steps now and then, and period doublings mark where it crosses -1."""
+
+    def __init__(self):
+        self.jacobians = 0
+
+    def jacobian(self, x, lam):
+        self.jacobians += 1
+        return super().jacobian(x, lam)
+
+    def multipliers(self, x, lam):
+        return np.array([-(1 + 0.3 * np.sin(40 * lam)) + 0.0j])
+
+
+def test_the_multiplier_guards_first_or_the_factors_first_give_the_same_branch(monkeypatch):
+    """Of the multiplier guards and the factorisation the cheaper runs first: the branch, its events and its
+    step sizes are the same either way, and with the multipliers first a step they refuse costs no Jacobian."""
+    import modelgen.solvers.continuation as driver
+
+    settings = Settings(-2, 2, ds=0.05, ds_max=0.2, max_steps=300, geometric=True)
+    runs = {}
+    for first in (True, False):
+        monkeypatch.setattr(driver._Costs, "cheaper", lambda self, a, b, first=first: first)
+        problem = Wavering()
+        branch = continue_branch(problem, np.array([-1.0]), 0.0, settings, 1, problem.multipliers)
+        runs[first] = (branch, problem.jacobians)
+    (a, jacobians_a), (b, jacobians_b) = runs[True], runs[False]
+    assert len(a.points) == len(b.points) > 20 and len([e for e in a.events if e.kind == "period-doubling"]) >= 4
+    for p, q in zip(a.points, b.points):
+        assert np.array_equal(p.x, q.x) and p.lam == q.lam and np.array_equal(p.multipliers, q.multipliers)
+    assert [(e.kind, e.point.lam) for e in a.events] == [(e.kind, e.point.lam) for e in b.events]
+    assert a.state.ds == b.state.ds and jacobians_a < jacobians_b
+
+
 class Broken:
     """A residual with no solution beyond lam = 0.5: continuation must stall there and keep what it had."""
 

@@ -55,9 +55,11 @@ def test_a_matrix_given_up_is_factored_in_place_and_one_kept_is_copied(backend):
     rng = np.random.default_rng(3)
     M = rng.standard_normal((60, 60)) + 60 * np.eye(60)
     b = rng.standard_normal(60)
-    kept = M.copy()
-    assert np.array_equal(LU(kept, backend).solve(b), LU(M.copy(), backend, overwrite=True).solve(b))
+    kept, given = M.copy(), M.copy()
+    assert np.array_equal(LU(kept, backend).solve(b), LU(given, backend, overwrite=True).solve(b))
     assert np.array_equal(kept, M)  # without overwrite the caller's matrix is left alone
+    if backend is not None:  # LAPACK's factors took the given matrix's place (NumPy's inverse leaves it)
+        assert not np.array_equal(given, M)
 
 
 def test_a_large_factorisation_on_several_threads_solves_as_on_one(monkeypatch):
@@ -68,10 +70,22 @@ def test_a_large_factorisation_on_several_threads_solves_as_on_one(monkeypatch):
     n = lapack.PARALLEL
     M = rng.standard_normal((n, n))
     b = rng.standard_normal(n)
+    limits = []
+    controller = lapack._controller()
+
+    class Recording:
+        def limit(self, **kwargs):
+            limits.append(kwargs)
+            return controller.limit(**kwargs)
+
+    monkeypatch.setattr(lapack, "_controller", Recording)
     monkeypatch.setattr(lapack, "_threads", lambda: 2)
     several = LU(M)
+    LU(M[:n - 1, :n - 1])  # below PARALLEL: no limit set
+    assert limits == [{"limits": 2, "user_api": "blas"}]
     monkeypatch.setattr(lapack, "_threads", lambda: 1)
     one = LU(M)
+    assert len(limits) == 1
     scale = np.abs(M).sum(axis=1).max() * np.abs(several.solve(b)).max()
     assert np.abs(M @ several.solve(b) - b).max() < 1e-12 * scale
     assert np.allclose(several.solve(b), one.solve(b), rtol=1e-9, atol=1e-9 * np.abs(one.solve(b)).max())

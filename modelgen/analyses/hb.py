@@ -73,9 +73,11 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
     solver branch of an interrupted run with the same arguments, continued from its last point. Every point
     and event carries its error estimate (:class:`~modelgen.solvers.accuracy.HBAccuracy`); with ``tol`` the
     branch is traced again with more harmonics (``harmonics`` is the first try) until the largest estimate
-    is within it, or ``max_harmonics`` or the memory is reached (the response then says it is not); a try
-    goes on without stability from its first point beyond the tolerance (it will be traced again), and a
-    resumed try goes on through the tries that follow it.
+    is within it, or ``max_harmonics`` or the memory is reached (the response then says it is not). A try
+    below ``max_harmonics`` goes on without stability from its first point beyond the tolerance, since it is
+    traced again (with more harmonics, or, where none fit in memory, with stability all the way; a try that
+    stalled after dropping its stability is traced again with more harmonics too); a resumed try goes on
+    through the tries that follow it.
     """
     if not (np.isfinite(omega_min) and np.isfinite(omega_max)) or omega_min <= 0 or omega_min >= omega_max:
         raise SolveError(f"need 0 < omega_min < omega_max, got {omega_min:g}, {omega_max:g}")
@@ -91,7 +93,11 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
         hb = harmonic_balance(model, H, samples, nu, compiled, stability_method)
         problem = HBProblem(hb, p)
         accuracy = HBAccuracy(hb)
-        beyond: list[float] = []
+        # a try that a finer one can follow goes on without stability from its first point beyond the
+        # tolerance (its monodromies, midpoint tests and event locations would be thrown away)
+        watched = watch and H < max_harmonics
+        if watched and resume is not None and _kept_stability_beyond(resume, accuracy, tol, p):
+            watched = False  # the interrupted try was one traced again with stability all the way (below)
 
         def guess(lam: float) -> np.ndarray:
             # ``start`` belongs to the first start of the range (the caller's) or of the last try (a retrace)
@@ -99,23 +105,19 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
             return start if given else starting_guess(model, hb, lam, p)
 
         def within(point) -> bool:
-            # a point beyond the tolerance: the branch is traced again with more harmonics, so from there on it
-            # is traced without stability (its monodromies, midpoint tests and event locations)
-            if accuracy(point.x, point.lam, p).error <= tol:
-                return True
-            beyond.append(point.lam)
-            return False
+            return accuracy(point.x, point.lam, p).error <= tol
 
         branch = continue_through(problem, guess, settings, 1 if direction == "up" else -1,
                                   problem.multipliers if stability else None, progress, resume=resume, first=first,
-                                  keep_monitoring=within if watch else None)
+                                  keep_monitoring=within if watched else None)
         resume = None  # a resumed trace goes on through the tries as the uninterrupted run would
+        dropped = watched and any(pt.multipliers is None for pt in branch.points)
         response = package_branch(model, branch, p, None, _Measures(model, hb), hb.harmonics, hb.samples, hb.nu,
                                   accuracy=accuracy, tolerance=tol)
         if tol is None or response.within_tolerance is not False or branch.status == "interrupted" or \
-                (not branch.ok and not beyond):
+                (not branch.ok and not dropped):
             return response
-        following = more_resolution(H, response.max_error, tol, HB_RATE, max_harmonics) if branch.ok else None
+        following = more_resolution(H, response.max_error, tol, HB_RATE, max_harmonics)
         if following is not None:
             rate = _observed_rate(model, hb, response, p, following, samples, nu, compiled)
             if rate is not None:  # the rate this orbit shows: a branch traced once more, not at every guess
@@ -125,14 +127,23 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
             except SolveError:
                 following = None
         if following is None:
-            if not beyond:
+            if not dropped:
                 return response
-            # no finer try (the limit, the memory, a failure): this one again, with stability all the way
+            # no finer try fits in memory: this one again, with stability all the way
             watch, start, first = False, branch.points[0].x, branch.points[0].lam
             continue
         # the next try starts from this one's first orbit, its series extended by zeros
         start, first = pad_harmonics(branch.points[0].x, hb.n_dof, H, following), branch.points[0].lam
         H, samples = following, None
+
+
+def _kept_stability_beyond(branch: Branch, accuracy: HBAccuracy, tol: float, p: np.ndarray) -> bool:
+    """Whether a branch went on with stability past a point beyond the tolerance (a watched try drops it
+    from there on): then it was traced with stability all the way."""
+    for point, following in zip(branch.points, branch.points[1:]):
+        if accuracy(point.x, point.lam, p).error > tol:
+            return following.multipliers is not None
+    return False
 
 
 def _observed_rate(model: Model, hb: HarmonicBalance, response: FrequencyResponse, p: np.ndarray, probe: int,

@@ -488,11 +488,16 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
                     ds /= 2
                     continue
                 multipliers = None
-                if settings.geometric and monitor is not None and costs.cheaper("monitor", "linearize"):
+                if settings.geometric and monitor is not None and not shortest and \
+                        costs.cheaper("monitor", "linearize"):
                     # the multipliers are cheaper than the factors here (a large harmonic balance): their
-                    # guards first, and a step they refuse costs no factorisation
-                    multipliers = costs.timed("monitor", monitor, *c.split(u_new))
-                    if not shortest and min(_multiplier_guards(settings, points[-1], multipliers)) < 1:
+                    # guards first, and a step they refuse costs no factorisation (not on the shortest steps,
+                    # which are taken whatever the guards say, and whose growth is the tangent guards')
+                    try:
+                        multipliers = costs.timed("monitor", monitor, *c.split(u_new))
+                    except SolveError:  # asked again below, where the tangent guards would have let it be
+                        multipliers = None
+                    if multipliers is not None and min(_multiplier_guards(settings, points[-1], multipliers)) < 1:
                         result = None
                         ds /= 2
                         continue
