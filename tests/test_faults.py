@@ -300,7 +300,7 @@ def test_no_compiler_runs_on_the_virtual_machine_and_says_so(tmp_path):
     (warning,) = result.stderr.strip().splitlines()
     assert warning.startswith("warning: no C compiler found") and "virtual machine" in warning
     data = json.loads(result.stdout)
-    assert data["provenance"]["numerics"] == {"backend": "virtual machine"}
+    assert data["provenance"]["numerics"]["backend"] == "virtual machine"
     if find_compiler() is not None:
         compiled = json.loads(modelgen(*argv, cwd=tmp_path).stdout)
         assert compiled["provenance"]["numerics"]["backend"] == "compiled C"

@@ -20,6 +20,7 @@ from modelgen.numeric.codegen import COMPILE_FLAGS, compiler_identity, find_comp
 from modelgen.pipeline import load_model
 from modelgen.records.provenance import differences, equations_hash
 from modelgen.records.results import read_result
+from modelgen.solvers.lapack import PARALLEL, _threads
 
 REPO = Path(__file__).resolve().parents[1]
 PENDULUM = str(REPO / "modelgen" / "examples" / "pendulum_lagrangian.py")
@@ -35,8 +36,10 @@ def _check(provenance: dict, argv: list[str], model, settings: dict) -> None:
     assert settings.items() <= provenance["settings"].items()
     assert provenance["command"] == ["modelgen", *argv]
     numerics = provenance["numerics"]
+    # the threads of large factorisations, whose rounding reaches a branch's last digits
+    assert (numerics["factorisation_threads"], numerics["parallel_from_unknowns"]) == (_threads(), PARALLEL)
     if find_compiler() is None:
-        assert numerics == {"backend": "virtual machine"}
+        assert numerics["backend"] == "virtual machine" and "compiler" not in numerics
     else:
         assert numerics["backend"] == "compiled C" and numerics["compiler"] == find_compiler()
         assert numerics["compiler_version"] == compiler_identity(find_compiler())
@@ -76,7 +79,7 @@ def test_continuation_and_other_results_carry_provenance(tmp_path, capsys):
         assert main([command, "spur-pair", "--json"]) == 0
         provenance = json.loads(capsys.readouterr().out)["provenance"]
         assert provenance["models"][0]["name"] == "spur-pair"
-        assert provenance["numerics"] == {"backend": "virtual machine"}  # statics and modes run on it
+        assert provenance["numerics"]["backend"] == "virtual machine"  # statics and modes run on it
 
 
 @pytest.mark.heavy

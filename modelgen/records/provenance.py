@@ -50,11 +50,16 @@ def backend_record(kernel=None) -> dict[str, Any]:
     """The compiler, its version and flags of a compiled kernel, or the virtual machine."""
     from ..numeric.codegen import COMPILE_FLAGS, compiler_identity, find_compiler
 
+    from ..solvers.lapack import PARALLEL, _threads
+
+    # large factorisations run on this many threads: their rounding moved events of the five-planet set by
+    # up to 1.5e-6 of their frequency against one thread
+    threads = {"factorisation_threads": _threads(), "parallel_from_unknowns": PARALLEL}
     compiler = find_compiler()
     if kernel is None or kernel.backend != "c" or compiler is None:
-        return {"backend": "virtual machine"}
+        return {"backend": "virtual machine", **threads}
     return {"backend": "compiled C", "compiler": compiler, "compiler_version": compiler_identity(compiler),
-            "flags": list(COMPILE_FLAGS), "library": str(kernel.library)}
+            "flags": list(COMPILE_FLAGS), "library": str(kernel.library), **threads}
 
 
 def provenance(models: Sequence[tuple["Model", str | None]], settings: dict[str, Any], kernel=None,
