@@ -70,11 +70,11 @@ def available() -> bool:
 PARALLEL = 800
 
 
-@functools.cache
 def _threads() -> int:
-    """Threads for a large factorisation: what OPENBLAS_NUM_THREADS or OMP_NUM_THREADS say, else the cores
-    this process may run on (at most 8). Recorded in every result's provenance: the rounding of the factors,
-    and so the last digits of a branch, depend on it."""
+    """Threads for a large factorisation: what OPENBLAS_NUM_THREADS or OMP_NUM_THREADS say now (a Dask
+    cluster sets them to 1 in the process that starts it, for the processes it spawns), else the cores this
+    process may run on (at most 8). Recorded in every result's provenance: the rounding of the factors, and
+    so the last digits of a branch, depend on it."""
     for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
         value = os.environ.get(variable, "").strip()
         if value.isdigit() and int(value) > 0:
