@@ -482,8 +482,9 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
             first = False
             if result is not None:
                 u_new, iterations = result
+                x_new, lam_new = c.split(u_new)
                 shortest = ds < 16 * settings.ds_min
-                if not shortest and _refused_without_tangent(c, settings, points[-1], u, u_new, h, t):
+                if not shortest and _refused_without_tangent(c, settings, points[-1], u, u_new, x_new, lam_new, h, t):
                     result = None  # no factors, no multipliers for a step refused on its end point alone
                     ds /= 2
                     continue
@@ -494,7 +495,7 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
                     # guards first, and a step they refuse costs no factorisation (not on the shortest steps,
                     # which are taken whatever the guards say, and whose growth is the tangent guards')
                     try:
-                        multipliers = costs.timed("monitor", monitor, *c.split(u_new))
+                        multipliers = costs.timed("monitor", monitor, x_new, lam_new)
                     except SolveError:  # asked again below, where the tangent guards would have let it be
                         multipliers = None
                     if multipliers is not None and min(_multiplier_guards(settings, points[-1], multipliers)) < 1:
@@ -506,11 +507,11 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
                 if settings.geometric:
                     # the guards that need no multipliers first: a step they refuse costs no stability
                     growth, refused = _geometric_growth(settings, points[-1], t_new, multipliers, iterations,
-                                                        c.split(u_new)[0], c.x_unit)
+                                                        x_new, c.x_unit)
                     if monitor is not None and multipliers is None and not refused:
-                        multipliers = costs.timed("monitor", monitor, *c.split(u_new))
+                        multipliers = costs.timed("monitor", monitor, x_new, lam_new)
                         growth, refused = _geometric_growth(settings, points[-1], t_new, multipliers, iterations,
-                                                            c.split(u_new)[0], c.x_unit)
+                                                            x_new, c.x_unit)
                 else:
                     refused = False
                 if settings.geometric and not (refused or shortest) and \
@@ -706,19 +707,20 @@ class _Costs:
         return first in self.mean and second in self.mean and self.mean[first] < self.mean[second]
 
 
-def _refused_without_tangent(c: _Corrector, settings: Settings, before: Point, u, u_new, h: float, t) -> bool:
-    """Whether a step of length h along t is refused on what its corrected end point shows alone: the corrector
-    converged far from the predictor (branch jumping), the step passes the lam of a known branch point (a branch that
-    arrives at the tip of a pitchfork turns there, one that passes it has jumped onto the branch it meets),
-    or an unknown changes by more than its bound (the geometric control's guard on the relative change)."""
+def _refused_without_tangent(c: _Corrector, settings: Settings, before: Point, u, u_new, x_new, lam_new: float,
+                             h: float, t) -> bool:
+    """Whether a step of length h along t is refused on what its corrected end point (u_new; unscaled, x_new and
+    lam_new) shows alone: the corrector converged far from the predictor (branch jumping), the step passes the
+    lam of a known branch point (a branch that arrives at the tip of a pitchfork turns there, one that passes it
+    has jumped onto the branch it meets), or an unknown changes by more than its bound (the geometric control's
+    guard on the relative change)."""
     if _norm(u_new - u - h * t) > settings.max_correction * h:
         return True
-    lam_new = c.split(u_new)[1]
     if any((before.lam - lam) * (lam_new - lam) < 0 for lam in settings.stop_at_lam):
         return True
     if not settings.geometric:
         return False
-    change = _relative_change(before.x, c.split(u_new)[0], 0.01, c.x_unit)
+    change = _relative_change(before.x, x_new, 0.01, c.x_unit)
     return change > 0 and settings.max_relative_change / change < 1
 
 
@@ -892,9 +894,8 @@ def _locate(c: _Corrector, u, t, ds, kind, before: Point, after: Point, monitor,
     best = after
     side, s_previous = 0, None
     tol = c.settings.locate_tol * max(ds, 1e-12)
-    # the test function of a period doubling or Neimark-Sacker point is in the multipliers: the tangent and the
-    # determinant (a factorisation) are needed at the located point only; a fold's and a branch point's are
-    # in the linearisation, and the multipliers are needed at the located point only
+    # a period doubling's or Neimark-Sacker point's test function is in the multipliers, a fold's or a branch
+    # point's in the linearisation: each trial gets only what its test needs, the located point both
     multipliers_only = kind in ("period-doubling", "neimark-sacker")
     located, u_best = True, None
     for _ in range(60):
