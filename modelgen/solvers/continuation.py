@@ -296,8 +296,11 @@ class _Corrector:
         """The bordered Jacobian at u factored once: the tangent there (or ``previous`` kept, if ``keep``), the
         determinant with that tangent as its last row, and the solves of the next step's corrector."""
         x, lam = self.split(u)
-        _, Jx, Jl = self.problem.jacobian(x, lam)
         previous = np.asarray(previous, dtype=float)
+        factors = self._structured(u, previous)
+        if factors is not None:
+            return Linearization(factors, previous, keep)
+        _, Jx, Jl = self.problem.jacobian(x, lam)
         n = len(Jl)
         M = np.empty((n + 1, n + 1))  # built and factored in place: a copy of 1100 unknowns costs 2 ms
         np.multiply(Jx, self.x_unit, out=M[:n, :n])
@@ -307,6 +310,18 @@ class _Corrector:
             return Linearization(LU(M, overwrite=True), previous, keep)
         except np.linalg.LinAlgError:  # exactly on a branch point, or not finite: no factors to reuse
             return Linearization.singular(self.augmented(u)[1], previous, keep)
+
+    def _structured(self, u, row):
+        """Factors of [dR/du(u); row] from the structure of a problem that knows its Jacobian's shape (see
+        :mod:`modelgen.solvers.low_rank`), or None (no structure, or not one to use here)."""
+        structured = getattr(self.problem, "bordered_factors", None)
+        if structured is None:
+            return None
+        x, lam = self.split(u)
+        try:
+            return structured(x, lam, self.x_unit, self.lam_unit, row)
+        except np.linalg.LinAlgError:
+            return None
 
     def correct(self, u_pred, t, linearization: Linearization | None = None, newton: bool = True):
         """[R(u); t . (u - u_pred)] = 0 by Broyden's method from the ``linearization`` at the last point (one
@@ -378,14 +393,18 @@ class _Corrector:
         previous = np.inf
         for it in range(1, self.settings.newton_max_iter + 1):
             try:
-                R, A = self.augmented(u)
+                factors = self._structured(u, t)
+                if factors is not None:
+                    R, A = self.problem.residual(*self.split(u)), None
+                else:
+                    R, A = self.augmented(u)
             except SolveError:
                 return None
-            if not np.isfinite(R).all() or not np.isfinite(A).all():
+            if not np.isfinite(R).all() or (A is not None and not np.isfinite(A).all()):
                 return None
             F = np.concatenate([R, [t @ (u - u_pred)]])
             try:
-                du = np.linalg.solve(np.vstack([A, t]), -F)
+                du = -factors.solve(F) if factors is not None else np.linalg.solve(np.vstack([A, t]), -F)
             except np.linalg.LinAlgError:
                 return None
             step = _max_abs(du)

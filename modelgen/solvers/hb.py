@@ -55,6 +55,7 @@ from ..process.errors import SolveError
 from ..process.memory import format_bytes, require
 from ..numeric.kernel import (BATCH_FWD, BATCH_JAC, BATCH_RHS, BATCH_RHS_MODE, BATCH_SWITCH,
                               BATCH_SWITCH_JAC, Kernel, OnKernel)
+from .low_rank import HarmonicJacobian, low_rank_jacobian
 from .stability import hill_exponents, multipliers_from_exponents
 
 STABILITY_METHODS = ("monodromy", "hill")
@@ -443,8 +444,12 @@ class HarmonicBalance(OnKernel):
         R, JX, (Jl,) = self.jacobian_columns(X, omega, p, (parameter,))
         return R, JX, Jl
 
-    def jacobian_columns(self, X, omega: float, p, parameters) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
-        """R, dR/dX and dR/dlam for each lam in ``parameters`` (None: Omega, an int: that entry of p), one pass."""
+    def jacobian_columns(self, X, omega: float, p, parameters, structured: bool = False):
+        """R, dR/dX and dR/dlam for each lam in ``parameters`` (None: Omega, an int: that entry of p), one pass.
+
+        ``structured``: dR/dX as a :class:`~modelgen.solvers.low_rank.HarmonicJacobian` where its low-rank
+        term is small and the right-hand side does not jump at the contact changes (else dense, as without).
+        """
         m = 2 * self.harmonics + 1
         if self.in_c:  # the residual and the quadrature from one C call, with the basis to 2H the projection needs
             R, quad = self._in_c(X, omega, p, residual=True, degree=2 * self.harmonics)
@@ -460,9 +465,15 @@ class HarmonicBalance(OnKernel):
             g = self.kernel.batch(BATCH_RHS, tau, states, p)[:, n:]
             R = (w**2 * (self._cache["D2"] @ C) - P @ g).T.ravel()
         J = self.kernel.batch(BATCH_JAC, tau, states, p)
-        JX = projected_jacobian(J[:, n:, :n], J[:, n:, n:], P, E, ED, w, quad.theta, quad.weights, E2)
-        np.negative(JX, out=JX)  # in place: at H = 32 on a planetary set each pass over JX costs 2 ms
-        JX.flat[::len(JX) + 1] += w**2 * self._cache["KD2_diagonal"]  # D^2 is diagonal
+        JX = None
+        if structured and not (self.model.discontinuous and len(quad.crossings)):
+            H = self.harmonics
+            JX = low_rank_jacobian(J[:, n:, :n], J[:, n:, n:], w, quad.weights, H,
+                                   lambda series: pair_projections(series, quad.weights, E2, H))
+        if JX is None:
+            JX = projected_jacobian(J[:, n:, :n], J[:, n:, n:], P, E, ED, w, quad.theta, quad.weights, E2)
+            np.negative(JX, out=JX)  # in place: at H = 32 on a planetary set each pass over JX costs 2 ms
+            JX.flat[::len(JX) + 1] += w**2 * self._cache["KD2_diagonal"]  # D^2 is diagonal
         columns = []
         for parameter in parameters:
             dp = np.zeros(len(p))
@@ -616,19 +627,25 @@ def projected_jacobian(gy, gv, P, E, ED, w: float, theta, weights, E2: np.ndarra
     if len(rows):
         out = out.reshape(n, m, n, m)
         delta = (G[:, rows, cols] - G0[rows, cols]).T                               # (V, M)
-        harmonics = np.zeros((len(rows), 4 * H + 2))                                # the last one stays 0
-        E2 = basis(2 * H, theta) if E2 is None else E2
-        harmonics[:, :-1] = (delta * weights) @ E2                                  # (V, 4H + 1)
-        first, second, sign = _product_to_sum(H)
-        S = 0.5 * (harmonics[:, first] + sign * harmonics[:, second])               # (V, m, m): sum w d e_k e_l
-        S[:, 0] /= 2 * np.pi
-        S[:, 1:] /= np.pi
+        S = pair_projections(delta, weights, basis(2 * H, theta) if E2 is None else E2, H)
         for group, rates in ((cols < n, False), (cols >= n, True)):  # (i, q) pairs unique in each group
             if np.any(group):
                 blocks = w * (S[group] @ derivative_matrix(H)) if rates else S[group]   # y' = w E D C
                 out[rows[group], :, cols[group] % n, :] += blocks
         out = out.reshape(n * m, n * m)
     return out
+
+
+def pair_projections(series: np.ndarray, weights: np.ndarray, E2: np.ndarray, H: int) -> np.ndarray:
+    """sum_j w_j d_j e_k e_l (scaled as the projection P) of each of V series d (V, M) on the nodes (weights, the
+    basis to 2H there: E2), as (V, m, m): from the harmonics 0..2H of d by the product-to-sum identities."""
+    harmonics = np.zeros((len(series), 4 * H + 2))                              # the last one stays 0
+    harmonics[:, :-1] = (series * weights) @ E2                                 # (V, 4H + 1)
+    first, second, sign = _product_to_sum(H)
+    S = 0.5 * (harmonics[:, first] + sign * harmonics[:, second])               # (V, m, m): sum w d e_k e_l
+    S[:, 0] /= 2 * np.pi
+    S[:, 1:] /= np.pi
+    return S
 
 
 @functools.lru_cache(maxsize=16)
@@ -718,6 +735,11 @@ def build_harmonic_balance(kernel: Kernel, harmonics: int, samples: int | None =
     return HarmonicBalance(kernel, H, N, int(nu), stability, int(stability_steps))
 
 
+# from this many unknowns the bordered matrix is factored through the Jacobian's structure where it has one:
+# below it a dense factorisation (an explicit inverse below 40 unknowns) costs less than the structure's steps
+STRUCTURED_FROM = 400
+
+
 class HBProblem:
     """R(X, lam) = 0 with lam the excitation frequency or one named parameter (Omega fixed).
 
@@ -747,23 +769,40 @@ class HBProblem:
 
     def residual(self, x, lam):
         """The residual at the unknowns x and the continuation parameter lam."""
+        if self._last[0] is not None and self._last[0] == (np.asarray(x, dtype=float).tobytes(), float(lam)):
+            return self._last[1][0]  # with the Jacobians just asked for
         omega, p = self.arguments(lam)
         return self.hb.residual(x, omega, p)
 
     def jacobian(self, x, lam):
         """The residual and its derivatives in x and lam, kept for the last point asked."""
+        return self._jacobian(x, lam, structured=False)
+
+    def _jacobian(self, x, lam, structured: bool):
         key = (np.asarray(x, dtype=float).tobytes(), float(lam))
-        if self._last[0] == key:
+        if self._last[0] == key and (structured or not isinstance(self._last[1][1], HarmonicJacobian)):
             return self._last[1]
         omega, p = self.arguments(lam)
         if self.time_scale is None:
-            result = self.hb.jacobians(x, omega, p, self.index)
+            R, JX, (Jl,) = self.hb.jacobian_columns(x, omega, p, (self.index,), structured)
+            result = (R, JX, Jl)
         else:
-            R, JX, (J_p, J_omega) = self.hb.jacobian_columns(x, omega, p, (self.index, None))
+            R, JX, (J_p, J_omega) = self.hb.jacobian_columns(x, omega, p, (self.index, None), structured)
             omega_h, slope = self.time_scale(p)
             result = (R, JX, J_p - J_omega * omega * slope / omega_h)
         self._last = (key, result)
         return result
+
+    def bordered_factors(self, x, lam, x_unit: float, lam_unit: float, previous: np.ndarray):
+        """Factors of the continuation's bordered matrix [[x_unit dR/dx, lam_unit dR/dlam], [previous]] from the
+        structure of the Jacobian (:mod:`modelgen.solvers.low_rank`), or None where the dense ones are cheaper
+        (fewer than STRUCTURED_FROM unknowns, a low-rank term that is not small)."""
+        if self.hb.n_unknowns < STRUCTURED_FROM:
+            return None
+        _, JX, Jl = self._jacobian(x, lam, structured=True)
+        if not isinstance(JX, HarmonicJacobian):
+            return None
+        return JX.bordered_factors(Jl * lam_unit, previous, x_unit)
 
     def multipliers(self, x, lam) -> np.ndarray:
         """Floquet multipliers of the orbit at (x, lam)."""
