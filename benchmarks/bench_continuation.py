@@ -155,6 +155,8 @@ def point_costs(model, harmonics: int = 10, hill: bool = True, f_hz: float = 142
     from modelgen.solvers.lapack import LU
     from modelgen.solvers.continuation import Linearization
     from modelgen.solvers.shooting import ShootingProblem
+    from modelgen.solvers.hb import STRUCTURED_FROM
+    from modelgen.solvers.low_rank import HarmonicJacobian
 
     omega = model.omega_from_hz(f_hz)
     p = model.casadi.parameter_vector(omega)
@@ -172,12 +174,24 @@ def point_costs(model, harmonics: int = 10, hill: bool = True, f_hz: float = 142
     Ms = np.vstack([np.hstack([Js, np.ones((len(x0), 1))]), np.ones(len(x0) + 1)])
     ts = np.ones(len(Ms)) / np.sqrt(len(Ms))
     linear_s = Linearization(LU(Ms), ts)
+    structured = {}
+    if hb.n_unknowns >= STRUCTURED_FROM:  # what the continuation takes there: the Jacobian's structure
+        _, J_s, (Jw_s,) = hb.jacobian_columns(X, omega, p, (None,), structured=True)
+        if isinstance(J_s, HarmonicJacobian):
+            linear_structured = Linearization(J_s.bordered_factors(Jw_s, t0, 1.0), t0)
+            structured = {
+                "HB Jacobian, structured (what continuation takes)":
+                    lambda: hb.jacobian_columns(X, omega, p, (None,), structured=True),
+                "HB linearisation, structured": lambda: Linearization(J_s.bordered_factors(Jw_s, t0, 1.0), t0),
+                "HB corrector solve, structured": lambda: linear_structured.solve(t0),
+            }
     with threadpool_limits(1, "blas"):
         return {
             "HB residual": timed(lambda: hb.residual(X, omega, p)),
             "HB Jacobian (with residual)": timed(lambda: hb.jacobians(X, omega, p)),
             "HB linearisation (factors, tangent, det)": timed(lambda: Linearization(LU(M), t0)),
             "HB corrector solve (per iteration)": timed(lambda: linear.solve(t0)),
+            **{name: timed(function) for name, function in structured.items()},
             "HB stability: monodromy": timed(lambda: hb.multipliers(X, omega, p)),
             **({"HB stability: Hill": timed(lambda: hill_hb.multipliers(X, omega, p), repeats=3)} if hill else {}),
             "shooting residual": timed(lambda: problem.residual(x0 + 1e-12 * np.random.rand(len(x0)), omega)),
