@@ -212,11 +212,15 @@ def multivalued_bands(f_along_branch: np.ndarray, fold_f: np.ndarray) -> tuple[B
     """Frequency intervals that a continuation branch crosses at least three times.
 
     ``f_along_branch`` is the frequency at successive points of the branch and
-    ``fold_f`` the located fold frequencies, which are the only places the
-    count of crossings can change; adjacent multi-valued intervals are merged.
+    ``fold_f`` the located fold frequencies, which with the branch's two ends
+    (a branch that starts or ends inside a stretch of several solutions) are the
+    only places the count of crossings can change; adjacent multi-valued
+    intervals are merged.
     """
     f = np.asarray(f_along_branch, dtype=float)
-    edges = sorted({float(v) for v in np.asarray(fold_f, dtype=float).ravel()})  # not np.unique: it imports numpy.ma
+    ends = {float(f[0]), float(f[-1])} if len(f) else set()
+    # not np.unique: it imports numpy.ma
+    edges = sorted({float(v) for v in np.asarray(fold_f, dtype=float).ravel()} | ends)
     bands: list[list[float]] = []
     for lo, hi in zip(edges[:-1], edges[1:]):
         middle = 0.5 * (lo + hi)

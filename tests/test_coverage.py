@@ -70,3 +70,21 @@ def test_a_band_that_straddles_the_start_of_the_range_is_found_whole(seed_case_1
     down = shooting_response(model, hz(1100), hz(1300), direction="down", switch=False)[0]
     assert sorted(e.f_hz for e in down.folds) == pytest.approx(reference, rel=1e-5)
     assert response_coverage(down, hz(1100), hz(1300), "down").complete
+
+
+@pytest.mark.heavy
+def test_a_range_inside_a_band_is_traced_through_both_folds_beyond_it(seed_case_1):
+    """1420-1430 Hz lies inside the seed's band 1383.83-1436.03 Hz, both folds outside it: traced up from 1420 Hz
+    the branch leaves at 1430 Hz, turns at the upper fold, crosses the range back, turns at the lower fold and
+    crosses it a third time, so HB and shooting find both folds where a trace over 1000-1500 Hz does, and the
+    whole range is multi-valued."""
+    hz = seed_case_1.omega_from_hz
+    reference = sorted(e.f_hz for e in frequency_response(seed_case_1, hz(1000), hz(1500)).folds)
+    assert len(reference) == 2 and reference[0] < 1420 and reference[1] > 1430
+    inside = frequency_response(seed_case_1, hz(1420), hz(1430))
+    assert sorted(e.f_hz for e in inside.folds) == pytest.approx(reference, rel=1e-9)
+    (band,) = inside.multivalued_bands()
+    assert band[0] <= 1420 and band[1] >= 1430
+    shot = shooting_response(seed_case_1, hz(1420), hz(1430), switch=False)[0]
+    assert sorted(e.f_hz for e in shot.folds) == pytest.approx(reference, rel=1e-5)
+    assert response_coverage(shot, hz(1420), hz(1430)).complete

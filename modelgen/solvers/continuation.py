@@ -604,10 +604,18 @@ def continue_through(problem: Problem, start: Callable[[float], np.ndarray], set
     of it. ``start(lam)`` is the first guess at a start (asked once per start); ``first`` the lam a trace of
     this problem started from before (``resume``'s, by default): the trace begins at that start, unprobed.
     ``keep_monitoring``: as in :func:`continue_branch`, for every trace.
+
+    A branch can also leave the range through an end and come back, past a fold beyond that end (a range
+    inside a stretch of several solutions). So where a trace leaves through its far end it is probed on beyond
+    it (without stability, PROBE_STEPS steps at most, as far as the range's width or REACH of the end's
+    distance from zero, whichever is more): where the probe comes back into the range, the trace goes on
+    through the excursion with stability and back across the range; likewise through the end it started from,
+    once it has been beyond the far end (at most EXCURSIONS returns).
     """
     width = settings.lam_max - settings.lam_min
     positive = direction > 0 and settings.lam_min > 0  # a frequency, say: it stays positive
     step = min(width, 0.5 * settings.lam_min) if positive else width
+    beyond = max(width, REACH * max(abs(settings.lam_min), abs(settings.lam_max)))
     guesses: dict[float, np.ndarray] = {}
 
     def widened(level: int) -> Settings:
@@ -626,9 +634,29 @@ def continue_through(problem: Problem, start: Callable[[float], np.ndarray], set
 
     def trace(level: int, resume: Branch | None = None) -> Branch:
         lam0 = start_of(level)
-        return continue_branch(problem, None if resume is not None else guess(lam0), lam0, widened(level),
-                               direction, monitor, progress, resume=resume, stop=stop,
-                               keep_monitoring=keep_monitoring)
+        window = widened(level)
+        if resume is not None and resume.status == "interrupted" and resume.points and \
+                not window.lam_min <= resume.points[-1].lam <= window.lam_max:
+            # interrupted beyond an end (in an excursion or its probe): it had left the window there
+            branch = replace(resume, status="completed", message="left the range")
+        else:
+            branch = continue_branch(problem, None if resume is not None else guess(lam0), lam0, window,
+                                     direction, monitor, progress, resume=resume, stop=stop,
+                                     keep_monitoring=keep_monitoring)
+        while True:
+            outside = _excursion(problem, branch, window, beyond, direction, stop)
+            if outside is None:
+                break
+            if isinstance(outside, Branch):  # the probe was interrupted: resumed, the branch is probed again
+                why = outside.message.split(" after ")[0]
+                return replace(branch, status="interrupted", message=f"{why} after {len(branch.points)} points, "
+                                                                     f"at lam = {branch.points[-1].lam:.8g}")
+            branch = continue_branch(problem, None, lam0, outside, direction, monitor, progress,
+                                     resume=replace(branch, status="interrupted"), stop=stop,
+                                     keep_monitoring=keep_monitoring)
+        if branch.status == "completed" and branch.message.startswith("left the range"):  # the range, not the window
+            branch = replace(branch, message=f"left the range [{window.lam_min:g}, {window.lam_max:g}]")
+        return branch
 
     def backs_out(branch: Branch) -> bool:
         last = branch.points[-1].lam if branch.points else settings.lam_min
@@ -659,6 +687,49 @@ def continue_through(problem: Problem, start: Callable[[float], np.ndarray], set
     if 0 not in traced and first is None:
         traced[0] = trace(0)
     return max(sorted(traced.items()), key=lambda item: reach(item[1]))[1]
+
+
+# how far beyond an end of the range a branch that left through it is probed for a fold that brings it back: this
+# many steps at most, within REACH of the end's distance from zero (or the range's width, if more); and how often
+# one trace goes on through such an excursion
+PROBE_STEPS = 40
+REACH = 0.1
+EXCURSIONS = 4
+
+
+def _excursion(problem: Problem, branch: Branch, window: Settings, beyond: float, direction: int,
+               stop: Callable[[], str | None]) -> Settings | Branch | None:
+    """Where ``branch`` left ``window`` through its far end (or through the end it started from, once it has been
+    beyond the far end) and, probed on beyond it (no stability), comes back into the window: the window widened at
+    that end by ``beyond`` (to trace the excursion with stability); None otherwise, and after EXCURSIONS returns.
+    A branch that turns within the range and leaves where it started has its start moved out instead (see
+    :func:`continue_through`). Decided on the branch's points alone, so that a resumed branch is traced on as
+    the uninterrupted one was; an interrupted probe gives its branch in place of the window."""
+    if branch.status != "completed" or not branch.points or branch.state is None or hasattr(problem, "accept"):
+        return None
+    lams = np.array([pt.lam for pt in branch.points])
+    inside = (lams >= window.lam_min) & (lams <= window.lam_max)
+    if inside[-1] or np.count_nonzero(~inside[:-1] & inside[1:]) >= EXCURSIONS:
+        return None
+    high = lams[-1] > window.lam_max
+    been_beyond_far = np.any(lams[:-1] > window.lam_max) if direction > 0 else np.any(lams[:-1] < window.lam_min)
+    if high != (direction > 0) and not been_beyond_far:
+        return None
+    if high:
+        probe_window = replace(window, lam_min=window.lam_max, lam_max=window.lam_max + beyond)
+    else:
+        lower = window.lam_min - beyond
+        probe_window = replace(window, lam_min=max(lower, 0.25 * window.lam_min) if window.lam_min > 0 else lower,
+                               lam_max=window.lam_min)
+    probe_window = replace(probe_window, max_steps=len(branch.points) - 1 + PROBE_STEPS)
+    probe = continue_branch(problem, None, 0.0, probe_window, direction, resume=replace(branch, status="interrupted"),
+                            stop=stop)
+    if probe.status == "interrupted":
+        return probe
+    back = probe.points[-1].lam
+    if probe.status != "completed" or not (back < probe_window.lam_min if high else back > probe_window.lam_max):
+        return None
+    return replace(window, lam_max=probe_window.lam_max) if high else replace(window, lam_min=probe_window.lam_min)
 
 
 def _between_folds(problem: Problem, x0: np.ndarray, lam0: float, behind: Settings, direction: int,
