@@ -26,9 +26,7 @@ import numpy as np
 
 from .lapack import LU
 
-# the singular values of the varying part kept, relative to the largest: what is dropped changes the Jacobian
-# (not the residual) by this fraction, far below what the corrector or the tangent can see
-# the residual of a unit right-hand side below which a Woodbury solve is taken as it is, and above which (after
+# the relative residual of the probe solves below which a Woodbury solve is taken as it is, and above which (after
 # one refinement) the structured factors are refused
 ACCURATE, REFUSED = 1e-10, 1e-8
 
@@ -64,11 +62,6 @@ class HarmonicJacobian:
     def size(self) -> int:
         """Number of unknowns n m."""
         return self.n_dof * (2 * self.H + 1)
-
-    @property
-    def rank(self) -> int:
-        """Columns of the low-rank term (r2 m)."""
-        return self.Wy.shape[1] * (2 * self.H + 1)
 
     def blocks(self) -> tuple[np.ndarray, np.ndarray]:
         """A's block of the mean (n x n) and its blocks on the cosine and sine of each harmonic (H, 2n, 2n)."""
