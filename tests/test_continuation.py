@@ -148,27 +148,27 @@ def cubic_lower_arm(lam: float) -> np.ndarray:
 
 
 def test_a_range_inside_the_s_is_traced_through_the_folds_beyond_both_its_ends():
-    """lam = x^3 - 3 x over [-1, 1], which lies inside the S (folds at lam = -+2): from its lower arm the branch
+    """lam = x^3 - 3 x over [-1.8, 1.8], which lies inside the S (folds at lam = -+2): from its lower arm the branch
     leaves through the far end, turns at lam = 2, comes back across the range, turns at lam = -2 beyond the
     start and crosses the range a third time: every lam of the range has its three solutions on the branch."""
-    settings = Settings(-1.0, 1.0, ds=0.05, ds_max=0.2, max_steps=400)
+    settings = Settings(-1.8, 1.8, ds=0.05, ds_max=0.2, max_steps=400)
     branch = continue_through(CubicS(), cubic_lower_arm, settings)
     folds = sorted(e.point.lam for e in branch.events if e.kind == "fold")
     assert folds == pytest.approx([-2.0, 2.0], abs=1e-8)
     lams = np.array([pt.lam for pt in branch.points])
-    for lam in (-0.9, 0.0, 0.9):
+    for lam in (-1.7, 0.0, 1.7):
         crossed = np.nonzero(np.diff(np.sign(lams - lam)))[0]
         assert len(crossed) == 3
         xs = sorted(branch.points[k].x[0] for k in crossed)
         assert xs == pytest.approx(sorted(np.roots([1.0, 0.0, -3.0, -lam]).real), abs=0.5)
-    assert multivalued_bands(lams, np.array(folds))[0][0] == pytest.approx(-1.0)
-    assert lams[-1] > 1.0 and branch.status == "completed"
+    assert multivalued_bands(lams, np.array(folds))[0][0] == pytest.approx(-1.8)
+    assert lams[-1] > 1.8 and branch.status == "completed"
 
 
 def test_a_branch_interrupted_in_an_excursion_or_its_probe_resumes_to_the_uninterrupted_one():
     """Interrupted before any step, inside the range, beyond either end (in an excursion or in the probe that
     decides on it) and in the last probe: resumed, the branch is the uninterrupted one, points, events and message."""
-    settings = Settings(-1.0, 1.0, ds=0.05, ds_max=0.2, max_steps=400)
+    settings = Settings(-1.8, 1.8, ds=0.05, ds_max=0.2, max_steps=400)
     whole = continue_through(CubicS(), cubic_lower_arm, settings)
     asked = 0
 
@@ -182,11 +182,11 @@ def test_a_branch_interrupted_in_an_excursion_or_its_probe_resumes_to_the_uninte
         calls = iter(range(10**6))  # a signal, once it came, stays (as interrupt.reason does)
         part = continue_through(CubicS(), cubic_lower_arm, settings, stop=lambda: "test" if next(calls) >= k else None)
         assert part.status == "interrupted"
-        where.add(np.sign(np.trunc(part.points[-1].lam)))  # -1, 0, 1: beyond the low end, inside, beyond the high
+        where.add(np.sign(np.trunc(part.points[-1].lam / 1.8)))  # -1, 0, 1: beyond the low end, inside, beyond
         resumed = continue_through(CubicS(), cubic_lower_arm, settings, resume=part)
         assert [pt.lam for pt in resumed.points] == [pt.lam for pt in whole.points]
         assert [(e.kind, e.point.lam) for e in resumed.events] == [(e.kind, e.point.lam) for e in whole.events]
-        assert resumed.message == whole.message == "left the range [-1, 1]"
+        assert resumed.message == whole.message == "left the range [-1.8, 1.8]"
     assert where == {-1.0, 0.0, 1.0}
 
 

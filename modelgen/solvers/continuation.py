@@ -607,15 +607,15 @@ def continue_through(problem: Problem, start: Callable[[float], np.ndarray], set
 
     A branch can also leave the range through an end and come back, past a fold beyond that end (a range
     inside a stretch of several solutions). So where a trace leaves through its far end it is probed on beyond
-    it (without stability, PROBE_STEPS steps at most, as far as the range's width or REACH of the end's
-    distance from zero, whichever is more): where the probe comes back into the range, the trace goes on
+    it (without stability, PROBE_STEPS steps at most, as far as REACH of the larger of the range's width and
+    the ends' distance from zero): where the probe comes back into the range, the trace goes on
     through the excursion with stability and back across the range; likewise through the end it started from,
     once it has been beyond the far end (at most EXCURSIONS returns).
     """
     width = settings.lam_max - settings.lam_min
     positive = direction > 0 and settings.lam_min > 0  # a frequency, say: it stays positive
     step = min(width, 0.5 * settings.lam_min) if positive else width
-    beyond = max(width, REACH * max(abs(settings.lam_min), abs(settings.lam_max)))
+    beyond = REACH * max(abs(settings.lam_min), abs(settings.lam_max), width)
     guesses: dict[float, np.ndarray] = {}
 
     def widened(level: int) -> Settings:
@@ -690,9 +690,9 @@ def continue_through(problem: Problem, start: Callable[[float], np.ndarray], set
 
 
 # how far beyond an end of the range a branch that left through it is probed for a fold that brings it back: this
-# many steps at most, within REACH of the end's distance from zero (or the range's width, if more); and how often
-# one trace goes on through such an excursion
-PROBE_STEPS = 40
+# many steps at most (the seed's band seen from inside takes 31 and 40), within REACH of the larger of the
+# range's width and the ends' distance from zero; and how often one trace goes on through such an excursion
+PROBE_STEPS = 60
 REACH = 0.1
 EXCURSIONS = 4
 
