@@ -7,7 +7,7 @@ import pytest
 
 from modelgen import load_model
 from modelgen.analyses.hb import frequency_response, harmonic_balance, starting_guess
-from modelgen.solvers import hb as hb_module
+from modelgen.solvers import continuation, hb as hb_module
 from modelgen.solvers.continuation import Linearization
 from modelgen.solvers.hb import HBProblem, basis, derivative_matrix, pair_projections, projected_jacobian
 from modelgen.solvers.lapack import LU
@@ -150,13 +150,16 @@ def test_the_planetary_jacobian_has_the_rank_of_its_meshes_and_factors_as_the_de
 @pytest.mark.heavy
 def test_continuation_with_structured_factors_finds_the_dense_events(planetary, monkeypatch):
     """The three-planet set at H = 12 (425 unknowns), 1446-1452 Hz (two folds 0.08 Hz apart, three
-    Neimark-Sacker points between them, and beyond the range a fold that brings the branch back): the branch
-    traced with the structured factors has the events of the one traced with dense factors."""
+    Neimark-Sacker points between them): the branch traced with the structured factors has the events of the one
+    traced with dense factors."""
+    # the excursions beyond the range's ends (through the event-dense stretch up to 1453.3 Hz) would cost a
+    # minute here and test nothing of the factors
+    monkeypatch.setattr(continuation, "EXCURSIONS", 0)
     lo, hi = planetary.omega_from_hz(1446), planetary.omega_from_hz(1452)
     structured = frequency_response(planetary, lo, hi, harmonics=12, tol=None)
     monkeypatch.setattr(hb_module, "STRUCTURED_FROM", 10**9)
     dense = frequency_response(planetary, lo, hi, harmonics=12, tol=None)
     kinds = [sorted((e.kind, e.f_hz) for e in r.events) for r in (structured, dense)]
     assert [k for k, _ in kinds[0]] == [k for k, _ in kinds[1]]
-    assert [k for k, _ in kinds[0]].count("fold") >= 2 and [k for k, _ in kinds[0]].count("neimark-sacker") >= 3
+    assert [k for k, _ in kinds[0]].count("fold") == 2 and [k for k, _ in kinds[0]].count("neimark-sacker") == 3
     assert np.allclose([f for _, f in kinds[0]], [f for _, f in kinds[1]], rtol=1e-9, atol=0)
