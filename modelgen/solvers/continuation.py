@@ -37,6 +37,7 @@ from threadpoolctl import threadpool_limits
 from ..process import interrupt
 from ..process.errors import SolveError
 from .lapack import LU
+from .overlap import Overlap, available
 from ..numeric.roots import illinois_update, secant
 
 
@@ -486,102 +487,131 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
     left_start = any(abs(pt.lam - points[0].lam) >= settings.fold_window for pt in points)
     interrupt.keep()
     status, message = "max-steps", f"stopped after {settings.max_steps} steps"
-    for _ in range(len(points) - 1, settings.max_steps):
-        why = stop()
-        if why:
-            status, message = "interrupted", f"{why} after {len(points)} points, at lam = {points[-1].lam:.8g}"
-            break
-        result, first, growth = None, True, 1.0
-        while ds >= settings.ds_min:
-            h = ds * unit
-            predictor = u + h * t if curvature is None else u + h * t + 0.5 * h**2 * curvature
-            # where Broyden fails on the full step, Newton from the same predictor mostly fails too (a fold
-            # overshot), at a Jacobian an iteration: it is the fallback of the shortened steps only
-            result = c.correct(predictor, t, linear, newton=not first)
-            first = False
-            if result is not None:
-                u_new, iterations = result
-                x_new, lam_new = c.split(u_new)
-                shortest = ds < 16 * settings.ds_min
-                if not shortest and _refused_without_tangent(c, settings, points[-1], u, u_new, x_new, lam_new, h, t):
-                    result = None  # no factors, no multipliers for a step refused on its end point alone
-                    ds /= 2
-                    continue
-                multipliers = None
-                if settings.geometric and monitor is not None and not shortest and \
-                        costs.cheaper("monitor", "linearize"):
-                    # the multipliers are cheaper than the factors here (a large harmonic balance): their
-                    # guards first, and a step they refuse costs no factorisation (not on the shortest steps,
-                    # which are taken whatever the guards say, and whose growth is the tangent guards')
-                    try:
-                        multipliers = costs.timed("monitor", monitor, x_new, lam_new)
-                    except SolveError:  # asked again below, where the tangent guards would have let it be
-                        multipliers = None
-                    if multipliers is not None and min(_multiplier_guards(settings, points[-1], multipliers)) < 1:
-                        result = None
+    # with a second core, the multipliers are computed beside the factors (once they are seen to cost more
+    # than handing them over: the branch is the same either way)
+    overlap, overlap_wanted = None, settings.geometric and available(problem, monitor)
+    speculate = False  # whether the last step needed a midpoint check (so the next one likely does)
+    try:
+        for _ in range(len(points) - 1, settings.max_steps):
+            if overlap is None and overlap_wanted and costs.mean.get("monitor", 0.0) > OVERLAP_FROM:
+                overlap = Overlap()
+            why = stop()
+            if why:
+                status, message = "interrupted", f"{why} after {len(points)} points, at lam = {points[-1].lam:.8g}"
+                break
+            result, first, growth = None, True, 1.0
+            while ds >= settings.ds_min:
+                h = ds * unit
+                predictor = u + h * t if curvature is None else u + h * t + 0.5 * h**2 * curvature
+                # where Broyden fails on the full step, Newton from the same predictor mostly fails too (a fold
+                # overshot), at a Jacobian an iteration: it is the fallback of the shortened steps only
+                result = c.correct(predictor, t, linear, newton=not first)
+                first = False
+                if result is not None:
+                    u_new, iterations = result
+                    x_new, lam_new = c.split(u_new)
+                    shortest = ds < 16 * settings.ds_min
+                    if not shortest and _refused_without_tangent(c, settings, points[-1], u, u_new, x_new, lam_new, h, t):
+                        result = None  # no factors, no multipliers for a step refused on its end point alone
                         ds /= 2
                         continue
-                linear_new = costs.timed("linearize", c.linearize, u_new, t)
-                t_new = linear_new.tangent
-                if settings.geometric:
-                    # the guards that need no multipliers first: a step they refuse costs no stability
-                    growth, refused = _geometric_growth(settings, points[-1], t_new, multipliers, iterations,
-                                                        x_new, c.x_unit)
-                    if monitor is not None and multipliers is None and not refused:
-                        multipliers = costs.timed("monitor", monitor, x_new, lam_new)
+                    multipliers, failure, midpoint = None, None, None
+                    if overlap is not None and monitor is not None and not shortest:
+                        # on the second thread while this one factors: the end's multipliers, and those of
+                        # the midpoint check (corrected here first) where the last step needed one
+                        ahead = overlap.submit(monitor, x_new, lam_new)
+                        if speculate and points[-1].multipliers is not None:
+                            u_mid = _midpoint_correction(c, u, t, h, curvature, linear)
+                            midpoint = (u_mid, None if u_mid is None else overlap.submit(monitor, *c.split(u_mid)))
+                        linear_new = costs.timed("linearize", c.linearize, u_new, t)
+                        try:
+                            multipliers = ahead.result()
+                        except SolveError as error:
+                            failure = error  # raised below where the single thread would have asked for it
+                    elif settings.geometric and monitor is not None and not shortest and \
+                            costs.cheaper("monitor", "linearize"):
+                        # the multipliers are cheaper than the factors here (a large harmonic balance): their
+                        # guards first, and a step they refuse costs no factorisation (not on the shortest steps,
+                        # which are taken whatever the guards say, and whose growth is the tangent guards')
+                        try:
+                            multipliers = costs.timed("monitor", monitor, x_new, lam_new)
+                        except SolveError:  # asked again below, where the tangent guards would have let it be
+                            multipliers = None
+                        if multipliers is not None and min(_multiplier_guards(settings, points[-1], multipliers)) < 1:
+                            result = None
+                            ds /= 2
+                            continue
+                    if overlap is None or monitor is None or shortest:
+                        linear_new = costs.timed("linearize", c.linearize, u_new, t)
+                    t_new = linear_new.tangent
+                    if settings.geometric:
+                        # the guards that need no multipliers first: a step they refuse costs no stability
                         growth, refused = _geometric_growth(settings, points[-1], t_new, multipliers, iterations,
                                                             x_new, c.x_unit)
-                else:
-                    refused = False
-                if settings.geometric and not (refused or shortest) and \
-                        _near_critical(points[-1], t_new, multipliers, settings.midpoint_zone):
-                    refused = _midpoint_refuses(c, u, t, h, curvature, linear, points[-1], t_new, multipliers,
-                                                monitor, settings.guard_floor, settings.midpoint_zone)
-                # a fold stepped over onto the other side: the branch turned sharply within one step
-                if shortest or (abs(float(np.dot(t, t_new))) >= settings.min_tangent_cos and not refused):
-                    break
-                result = None
-            ds /= 2
-        if result is None:
-            x_last, lam_last = c.split(u)
-            status = "stalled"
-            message = f"step size fell below {settings.ds_min:g} at lam = {lam_last:.8g} (Newton failed)"
-            break
-        new_point = _point(c, u_new, linear_new, iterations, monitor, multipliers)
-        new_events = _events(c, points[-1], new_point, u, t, h, len(points) - 1, monitor, linear, left_start)
-        if start_tangent is not None and len(points) == 1:
-            # a switched branch starts on the branch point itself, where the bordered determinant vanishes
-            new_events = [e for e in new_events if e.kind != "branch-point"]
-        new_events = _unique_kinds([_known_branch_point(e, settings) for e in new_events])
-        events += new_events
-        points.append(new_point)
-        if monitor is not None and keep_monitoring is not None and not keep_monitoring(new_point):
-            monitor = None
-        left_start = left_start or abs(new_point.lam - points[0].lam) >= settings.fold_window
-        if hasattr(problem, "accept"):  # a problem with its own state along the branch (bordering vectors)
-            problem.accept(new_point.x, new_point.lam)
-        step_length = _norm(u_new - u)
-        curvature = (t_new - t) / step_length if step_length > 0 else None
-        u, t, reference, linear = u_new, t_new, t, linear_new
-        if progress is not None:
-            progress(len(points), new_point.lam)
-        ending = [e for e in new_events if e.kind in settings.stop_at]
-        if ending:
-            status, message = "completed", f"reached a {ending[0].kind} at lam = {ending[0].point.lam:.8g}"
-            break
-        if settings.close_loops and len(points) > 10 and \
-                _norm(u - c.scaled(points[0].x, points[0].lam)) < 0.5 * ds * unit and \
-                (not settings.geometric or _relative_change(points[0].x, new_point.x, 0.01, c.x_unit) < 0.05):
-            status, message = "completed", f"the branch closed on itself at lam = {new_point.lam:.8g}"
-            break
-        if not settings.lam_min <= new_point.lam <= settings.lam_max:
-            status, message = "completed", f"left the range [{settings.lam_min:g}, {settings.lam_max:g}]"
-            break
-        if settings.geometric:
-            factor = float(np.clip(growth, 0.5, 2.0))
-        else:
-            factor = np.clip(settings.target_iterations / max(iterations, 1), 0.5, 2.0)
-        ds = float(np.clip(ds * factor, settings.ds_min, settings.ds_max))
+                        if monitor is not None and multipliers is None and not refused:
+                            if failure is not None:
+                                raise failure
+                            multipliers = costs.timed("monitor", monitor, x_new, lam_new)
+                            growth, refused = _geometric_growth(settings, points[-1], t_new, multipliers, iterations,
+                                                                x_new, c.x_unit)
+                    else:
+                        refused = False
+                    critical = settings.geometric and _near_critical(points[-1], t_new, multipliers,
+                                                                     settings.midpoint_zone)
+                    speculate = critical
+                    if critical and not (refused or shortest):
+                        refused = _midpoint_refuses(c, u, t, h, curvature, linear, points[-1], t_new, multipliers,
+                                                    monitor, settings.guard_floor, settings.midpoint_zone, midpoint)
+                    elif midpoint is not None and midpoint[1] is not None:
+                        midpoint[1].cancel()  # not needed: dropped if it has not started
+                    # a fold stepped over onto the other side: the branch turned sharply within one step
+                    if shortest or (abs(float(np.dot(t, t_new))) >= settings.min_tangent_cos and not refused):
+                        break
+                    result = None
+                ds /= 2
+            if result is None:
+                x_last, lam_last = c.split(u)
+                status = "stalled"
+                message = f"step size fell below {settings.ds_min:g} at lam = {lam_last:.8g} (Newton failed)"
+                break
+            new_point = _point(c, u_new, linear_new, iterations, monitor, multipliers)
+            new_events = _events(c, points[-1], new_point, u, t, h, len(points) - 1, monitor, linear, left_start)
+            if start_tangent is not None and len(points) == 1:
+                # a switched branch starts on the branch point itself, where the bordered determinant vanishes
+                new_events = [e for e in new_events if e.kind != "branch-point"]
+            new_events = _unique_kinds([_known_branch_point(e, settings) for e in new_events])
+            events += new_events
+            points.append(new_point)
+            if monitor is not None and keep_monitoring is not None and not keep_monitoring(new_point):
+                monitor = None
+            left_start = left_start or abs(new_point.lam - points[0].lam) >= settings.fold_window
+            if hasattr(problem, "accept"):  # a problem with its own state along the branch (bordering vectors)
+                problem.accept(new_point.x, new_point.lam)
+            step_length = _norm(u_new - u)
+            curvature = (t_new - t) / step_length if step_length > 0 else None
+            u, t, reference, linear = u_new, t_new, t, linear_new
+            if progress is not None:
+                progress(len(points), new_point.lam)
+            ending = [e for e in new_events if e.kind in settings.stop_at]
+            if ending:
+                status, message = "completed", f"reached a {ending[0].kind} at lam = {ending[0].point.lam:.8g}"
+                break
+            if settings.close_loops and len(points) > 10 and \
+                    _norm(u - c.scaled(points[0].x, points[0].lam)) < 0.5 * ds * unit and \
+                    (not settings.geometric or _relative_change(points[0].x, new_point.x, 0.01, c.x_unit) < 0.05):
+                status, message = "completed", f"the branch closed on itself at lam = {new_point.lam:.8g}"
+                break
+            if not settings.lam_min <= new_point.lam <= settings.lam_max:
+                status, message = "completed", f"left the range [{settings.lam_min:g}, {settings.lam_max:g}]"
+                break
+            if settings.geometric:
+                factor = float(np.clip(growth, 0.5, 2.0))
+            else:
+                factor = np.clip(settings.target_iterations / max(iterations, 1), 0.5, 2.0)
+            ds = float(np.clip(ds * factor, settings.ds_min, settings.ds_max))
+    finally:
+        if overlap is not None:
+            overlap.close()
     return Branch(tuple(points), tuple(events), status, message, DriverState(u, ds, curvature, reference))
 
 
@@ -693,6 +723,9 @@ def continue_through(problem: Problem, start: Callable[[float], np.ndarray], set
 # many steps at most (the seed's band seen from inside takes 31 and 40), within REACH of the larger of the
 # range's width and the ends' distance from zero; and how often one trace goes on through such an excursion
 PROBE_STEPS = 60
+# a monitor that takes longer than this (s) on average is computed on a second thread where it can be
+# (thread hand-overs cost tens of microseconds)
+OVERLAP_FROM = 1e-3
 REACH = 0.1
 EXCURSIONS = 4
 
@@ -823,18 +856,26 @@ def _near_critical(before: Point, t_new: np.ndarray, multipliers, zone: float) -
     return any(m is not None and bool(np.any(np.abs(np.abs(m) - 1) < zone)) for m in (before.multipliers, multipliers))
 
 
-def _midpoint_refuses(c: _Corrector, u, t, h: float, curvature, linear: Linearization, before: Point,
-                      t_new: np.ndarray, multipliers, monitor, floor: float, zone: float) -> bool:
-    """Whether the point halfway along a step shows what its ends do not: a test function of the same sign
-    at both ends and the other sign there (two events of a kind inside the step: a fold pair, a narrow
-    unstable stretch), or a monitored quantity off the straight line between the ends by more than
-    ``floor``. A midpoint that cannot be corrected refuses too."""
+def _midpoint_correction(c: _Corrector, u, t, h: float, curvature, linear: Linearization):
+    """The point halfway along a step of length h from u along t, corrected from the factors ``linear`` (None
+    if the correction fails)."""
     half = 0.5 * h
     predictor = u + half * t if curvature is None else u + half * t + 0.5 * half**2 * curvature
     result = c.correct(predictor, t, linear, newton=False)
-    if result is None:
+    return None if result is None else result[0]
+
+
+def _midpoint_refuses(c: _Corrector, u, t, h: float, curvature, linear: Linearization, before: Point,
+                      t_new: np.ndarray, multipliers, monitor, floor: float, zone: float,
+                      ahead: tuple | None = None) -> bool:
+    """Whether the point halfway along a step shows what its ends do not: a test function of the same sign
+    at both ends and the other sign there (two events of a kind inside the step: a fold pair, a narrow
+    unstable stretch), or a monitored quantity off the straight line between the ends by more than
+    ``floor``. A midpoint that cannot be corrected refuses too. ``ahead``: the midpoint already corrected
+    and the future of its multipliers on another thread (or None: its correction failed)."""
+    u_mid, mu_ahead = ahead if ahead is not None else (_midpoint_correction(c, u, t, h, curvature, linear), None)
+    if u_mid is None:
         return True
-    u_mid = result[0]
     a, b = before.tangent[-1], t_new[-1]
     if min(abs(a), abs(b)) < zone:  # the tangent there only where a fold pair could hide in the step
         m = c.linearize(u_mid, t).tangent[-1]
@@ -843,7 +884,7 @@ def _midpoint_refuses(c: _Corrector, u, t, h: float, curvature, linear: Lineariz
             return True
     if multipliers is None or before.multipliers is None:
         return False
-    mu_mid = monitor(*c.split(u_mid))
+    mu_mid = mu_ahead.result() if mu_ahead is not None else monitor(*c.split(u_mid))
     for kind in ("period-doubling", "neimark-sacker"):
         counts = [_outside(mu, kind) for mu in (before.multipliers, mu_mid, multipliers)]
         if counts[0] == counts[2] != counts[1]:

@@ -47,6 +47,7 @@ Unknown layout: X = vec(C), coordinate-major.
 from __future__ import annotations
 
 import functools
+import threading
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -588,17 +589,19 @@ class GaussRules:
 
     def __init__(self, count: int):
         self.count = count
+        self._lock = threading.Lock()
         self.rules: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # keeps the arrays the addresses point to
         self._x, self._w = np.zeros(count, dtype=np.uint64), np.zeros(count, dtype=np.uint64)
         self.x_addresses, self.w_addresses = self._x.ctypes.data, self._w.ctypes.data
 
     def rule(self, nodes: int) -> tuple[np.ndarray, np.ndarray]:
         """Nodes and weights of the rule with ``nodes`` nodes (a multiple of 8), computed the first time."""
-        if nodes not in self.rules:
-            x, w = np.polynomial.legendre.leggauss(nodes)
-            self.rules[nodes] = (x, w)
-            self._x[nodes // 8 - 1], self._w[nodes // 8 - 1] = x.ctypes.data, w.ctypes.data
-        return self.rules[nodes]
+        with self._lock:  # a rule is added once: the C code of another thread may read the addresses
+            if nodes not in self.rules:
+                x, w = np.polynomial.legendre.leggauss(nodes)
+                self.rules[nodes] = (x, w)
+                self._x[nodes // 8 - 1], self._w[nodes // 8 - 1] = x.ctypes.data, w.ctypes.data
+            return self.rules[nodes]
 
 
 def projected_jacobian(gy, gv, P, E, ED, w: float, theta, weights, E2: np.ndarray | None = None) -> np.ndarray:
@@ -769,8 +772,9 @@ class HBProblem:
 
     def residual(self, x, lam):
         """The residual at the unknowns x and the continuation parameter lam."""
-        if self._last[0] is not None and self._last[0] == (np.asarray(x, dtype=float).tobytes(), float(lam)):
-            return self._last[1][0]  # with the Jacobians just asked for
+        last = self._last  # read once: another thread (the monitor's) may replace it meanwhile
+        if last[0] is not None and last[0] == (np.asarray(x, dtype=float).tobytes(), float(lam)):
+            return last[1][0]  # with the Jacobians just asked for
         omega, p = self.arguments(lam)
         return self.hb.residual(x, omega, p)
 
@@ -780,8 +784,9 @@ class HBProblem:
 
     def _jacobian(self, x, lam, structured: bool):
         key = (np.asarray(x, dtype=float).tobytes(), float(lam))
-        if self._last[0] == key and (structured or not isinstance(self._last[1][1], HarmonicJacobian)):
-            return self._last[1]
+        last = self._last
+        if last[0] == key and (structured or not isinstance(last[1][1], HarmonicJacobian)):
+            return last[1]
         omega, p = self.arguments(lam)
         if self.time_scale is None:
             R, JX, (Jl,) = self.hb.jacobian_columns(x, omega, p, (self.index,), structured)
@@ -808,6 +813,13 @@ class HBProblem:
         """Floquet multipliers of the orbit at (x, lam)."""
         omega, p = self.arguments(lam)
         return self.hb.multipliers(x, omega, p)
+
+    @property
+    def concurrent_monitor(self) -> bool:
+        """Whether the multipliers may be computed on another thread while the Jacobian is (see
+        :mod:`modelgen.solvers.overlap`): they share no work with it, and the compiled kernel keeps no state
+        between calls and releases the GIL (CasADi's virtual machine is not asked from two threads)."""
+        return self.hb.backend == "c"
 
 
 class HBTwoParameter:
