@@ -56,7 +56,7 @@ from ..process.errors import SolveError
 from ..process.memory import format_bytes, require
 from ..numeric.kernel import (BATCH_FWD, BATCH_JAC, BATCH_RHS, BATCH_RHS_MODE, BATCH_SWITCH,
                               BATCH_SWITCH_JAC, Kernel, OnKernel)
-from .low_rank import HarmonicJacobian, low_rank_jacobian
+from .low_rank import HarmonicJacobian, low_rank_jacobian, varying_entries_of
 from .stability import hill_exponents, multipliers_from_exponents
 
 STABILITY_METHODS = ("monodromy", "hill")
@@ -616,9 +616,8 @@ def projected_jacobian(gy, gv, P, E, ED, w: float, theta, weights, E2: np.ndarra
     n = gy.shape[1]
     m = E.shape[1]
     H = (m - 1) // 2
-    G = np.concatenate([gy, gv], axis=2)                       # (M, n, 2n)
+    G, varying = varying_entries_of(gy, gv)                    # (M, n, 2n), (n, 2n)
     G0 = G[0]
-    varying = np.any(np.abs(G - G0) > 1e-13 * (1 + np.abs(G0)), axis=0)   # (n, 2n)
     PE, PED = P @ E, w * (P @ ED)
     out = np.zeros((n, m, n, m))                               # rows (i, k), columns (q, l)
     pairs = np.nonzero((G0[:, :n] != 0) | (G0[:, n:] != 0))    # the (i, q) blocks the constant part fills

@@ -230,6 +230,14 @@ class BorderedFactors:
         return x + self._woodbury(b - self.matvec(x)) if self._refine else x
 
 
+def varying_entries_of(gy: np.ndarray, gv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The sample Jacobians [gy, gv] (M, n, 2n) side by side, and the mask (n, 2n) of their entries that change
+    along the orbit (beyond rounding of the first sample's)."""
+    G = np.concatenate([gy, gv], axis=2)
+    G0 = G[0]
+    return G, np.any(np.abs(G - G0) > 1e-13 * (1 + np.abs(G0)), axis=0)
+
+
 def low_rank_jacobian(gy: np.ndarray, gv: np.ndarray, w: float, weights: np.ndarray, H: int, projections,
                       most: float = 0.5) -> HarmonicJacobian | None:
     """The structured dR/dX from the sample Jacobians gy, gv (M, n, n) at the quadrature nodes (``weights``), or
@@ -240,9 +248,8 @@ def low_rank_jacobian(gy: np.ndarray, gv: np.ndarray, w: float, weights: np.ndar
     """
     M, n, _ = gy.shape
     m = 2 * H + 1
-    G = np.concatenate([gy, gv], axis=2)                                    # (M, n, 2n)
+    G, varying = varying_entries_of(gy, gv)
     G0 = G[0]
-    varying = np.any(np.abs(G - G0) > 1e-13 * (1 + np.abs(G0)), axis=0)
     mean = G0.copy()
     mean[varying] = weights @ G[:, varying] / np.sum(weights)
     rows, columns = np.nonzero(varying.any(axis=1))[0], np.nonzero(varying.any(axis=0))[0]
