@@ -11,21 +11,24 @@ import pytest
 import modelgen.solvers.continuation as driver
 import modelgen.solvers.overlap as overlap
 from modelgen.analyses.hb import frequency_response, harmonic_balance
+from modelgen.analyses.shooting import shooting_response
 from modelgen.numeric.codegen import find_compiler
 from modelgen.process.errors import SolveError
 from modelgen.solvers.continuation import Settings, continue_branch
 from modelgen.solvers.hb import HBProblem
+from modelgen.solvers.shooting import ShootingProblem, build_shooting
 
 
 class Wavering:
     """x^2 + lam^2 = 1 with one real multiplier whose modulus wavers about the unit circle along lam (guards
     refuse steps, midpoints are checked, period doublings are located), recording the threads it ran on."""
 
-    concurrent_monitor = True
+    concurrent_calls = True
 
-    def __init__(self, fails_beyond: float = np.inf):
+    def __init__(self, fails_beyond: float = np.inf, independent: bool = True):
         self.threads: set[str] = set()
         self.fails_beyond = fails_beyond
+        self.independent_monitor = independent  # False: only the midpoints' multipliers go to the second thread
 
     def residual(self, x, lam):
         return np.array([x[0] ** 2 + lam**2 - 1])
@@ -52,8 +55,9 @@ def _trace(problem, threads: bool, monkeypatch):
         monkeypatch.undo()
 
 
-def test_a_branch_with_its_multipliers_on_a_second_thread_is_the_single_threaded_one(monkeypatch):
-    single, double = Wavering(), Wavering()
+@pytest.mark.parametrize("independent", [True, False])
+def test_a_branch_with_its_multipliers_on_a_second_thread_is_the_single_threaded_one(monkeypatch, independent):
+    single, double = Wavering(independent=independent), Wavering(independent=independent)
     a, b = _trace(single, False, monkeypatch), _trace(double, True, monkeypatch)
     assert single.threads == {threading.main_thread().name}
     assert any(name.startswith("modelgen-overlap") for name in double.threads)  # the second thread was used
@@ -91,20 +95,25 @@ def test_no_second_thread_off_the_main_thread_or_without_a_second_core(monkeypat
     assert not overlap.available(problem, problem.multipliers)
 
 
-def test_harmonic_balance_on_the_virtual_machine_keeps_one_thread(duffing):
-    assert not HBProblem(harmonic_balance(duffing, 3, compiled=False), duffing.casadi.parameter_vector(1.0)) \
-        .concurrent_monitor
+def test_the_virtual_machine_keeps_one_thread(duffing):
+    p = duffing.casadi.parameter_vector(1.0)
+    assert not HBProblem(harmonic_balance(duffing, 3, compiled=False), p).concurrent_calls
+    assert not ShootingProblem(build_shooting(duffing.kernel(False)), p).concurrent_calls
+    assert HBProblem(harmonic_balance(duffing, 3), p).concurrent_calls == (find_compiler() is not None)
 
 
 @pytest.mark.skipif(find_compiler() is None, reason="no C compiler")
-def test_the_seed_hb_branch_with_its_multipliers_on_a_second_thread_is_the_single_threaded_one(seed_case_1,
-                                                                                                monkeypatch):
-    """Both folds of the seed (1383.8 and 1436.0 Hz) and the unstable branch between them, the monodromies of
-    the points and midpoints on the second thread: the same points, multipliers and events to the bit."""
+@pytest.mark.parametrize("method", ["hb", "shoot"])
+def test_the_seed_branch_with_multipliers_on_a_second_thread_is_the_single_threaded_one(seed_case_1, monkeypatch,
+                                                                                         method):
+    """Both folds of the seed (1383.8 and 1436.0 Hz) and the unstable branch between them, the monodromies on
+    the second thread (HB: of the points and the midpoints; shooting: of the midpoints, its points' come with
+    their Jacobians): the same points, multipliers and events to the bit."""
     model = seed_case_1
     lo, hi = model.omega_from_hz(1350), model.omega_from_hz(1460)
+    problem = HBProblem if method == "hb" else ShootingProblem
     runs, threads = [], []
-    original = HBProblem.multipliers
+    original = problem.multipliers
 
     def recording(self, x, lam):
         threads.append(threading.current_thread().name)
@@ -113,10 +122,13 @@ def test_the_seed_hb_branch_with_its_multipliers_on_a_second_thread_is_the_singl
     for use in (False, True):
         monkeypatch.setattr(overlap, "_cores", lambda: 2)
         monkeypatch.setattr(driver, "OVERLAP_FROM", 0.0)
-        monkeypatch.setattr(HBProblem, "multipliers", recording)
+        monkeypatch.setattr(problem, "multipliers", recording)
         if not use:
             monkeypatch.setattr(driver, "available", lambda problem, monitor: False)
-        runs.append(frequency_response(model, lo, hi, tol=None))
+        if method == "hb":
+            runs.append(frequency_response(model, lo, hi, tol=None))
+        else:
+            runs.append(shooting_response(model, lo, hi, tol=None, switch=False)[0])
         monkeypatch.undo()
     a, b = runs
     assert sum(name.startswith("modelgen-overlap") for name in threads) > 20

@@ -487,13 +487,17 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
     left_start = any(abs(pt.lam - points[0].lam) >= settings.fold_window for pt in points)
     interrupt.keep()
     status, message = "max-steps", f"stopped after {settings.max_steps} steps"
-    # with a second core, the multipliers are computed beside the factors (once they are seen to cost more
-    # than handing them over: the branch is the same either way)
+    # with a second core, multipliers are computed beside the factors once they are seen to cost more than
+    # handing them over (the branch is the same either way): the end point's where they need no factors
+    # (``independent_monitor``), the midpoint check's in any case
     overlap, overlap_wanted = None, settings.geometric and available(problem, monitor)
+    independent = bool(getattr(problem, "independent_monitor", False))
     speculate = False  # whether the last step needed a midpoint check (so the next one likely does)
     try:
         for _ in range(len(points) - 1, settings.max_steps):
-            if overlap is None and overlap_wanted and costs.mean.get("monitor", 0.0) > OVERLAP_FROM:
+            if overlap is None and overlap_wanted and \
+                    max(costs.mean.get("monitor", 0.0) if independent else 0.0,
+                        costs.mean.get("midpoint monitor", 0.0)) > OVERLAP_FROM:
                 overlap = Overlap()
             why = stop()
             if why:
@@ -517,15 +521,16 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
                         continue
                     multipliers, failure, midpoint = None, None, None
                     if overlap is not None and monitor is not None and not shortest:
-                        # on the second thread while this one factors: the end's multipliers, and those of
-                        # the midpoint check (corrected here first) where the last step needed one
-                        ahead = overlap.submit(monitor, x_new, lam_new)
+                        # on the second thread while this one factors: the end's multipliers (where they
+                        # need no factors), and those of the midpoint check (corrected here first) where the
+                        # last step needed one
+                        ahead = overlap.submit(monitor, x_new, lam_new) if independent else None
                         if speculate and points[-1].multipliers is not None:
                             u_mid = _midpoint_correction(c, u, t, h, curvature, linear)
                             midpoint = (u_mid, None if u_mid is None else overlap.submit(monitor, *c.split(u_mid)))
                         linear_new = costs.timed("linearize", c.linearize, u_new, t)
                         try:
-                            multipliers = ahead.result()
+                            multipliers = ahead.result() if ahead is not None else None
                         except SolveError as error:
                             failure = error  # raised below where the single thread would have asked for it
                     elif settings.geometric and monitor is not None and not shortest and \
@@ -561,7 +566,8 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
                     speculate = critical
                     if critical and not (refused or shortest):
                         refused = _midpoint_refuses(c, u, t, h, curvature, linear, points[-1], t_new, multipliers,
-                                                    monitor, settings.guard_floor, settings.midpoint_zone, midpoint)
+                                                    monitor, settings.guard_floor, settings.midpoint_zone, midpoint,
+                                                    costs)
                     elif midpoint is not None and midpoint[1] is not None:
                         midpoint[1].cancel()  # not needed: dropped if it has not started
                     # a fold stepped over onto the other side: the branch turned sharply within one step
@@ -867,24 +873,32 @@ def _midpoint_correction(c: _Corrector, u, t, h: float, curvature, linear: Linea
 
 def _midpoint_refuses(c: _Corrector, u, t, h: float, curvature, linear: Linearization, before: Point,
                       t_new: np.ndarray, multipliers, monitor, floor: float, zone: float,
-                      ahead: tuple | None = None) -> bool:
+                      ahead: tuple | None = None, costs: _Costs | None = None) -> bool:
     """Whether the point halfway along a step shows what its ends do not: a test function of the same sign
     at both ends and the other sign there (two events of a kind inside the step: a fold pair, a narrow
     unstable stretch), or a monitored quantity off the straight line between the ends by more than
     ``floor``. A midpoint that cannot be corrected refuses too. ``ahead``: the midpoint already corrected
-    and the future of its multipliers on another thread (or None: its correction failed)."""
+    and the future of its multipliers on another thread (or None: its correction failed); ``costs``: where the
+    midpoint's multipliers are timed (as "midpoint monitor")."""
     u_mid, mu_ahead = ahead if ahead is not None else (_midpoint_correction(c, u, t, h, curvature, linear), None)
     if u_mid is None:
         return True
     a, b = before.tangent[-1], t_new[-1]
     if min(abs(a), abs(b)) < zone:  # the tangent there only where a fold pair could hide in the step
+        if mu_ahead is not None and not getattr(c.problem, "independent_monitor", False):
+            mu_ahead.exception()  # done first: the factors there take the work of the multipliers (shooting)
         m = c.linearize(u_mid, t).tangent[-1]
         if (np.sign(a) == np.sign(b) != np.sign(m)) or \
                 abs(m - 0.5 * (a + b)) > min(floor, max(0.5 * abs(m), 1e-3)):
             return True
     if multipliers is None or before.multipliers is None:
         return False
-    mu_mid = mu_ahead.result() if mu_ahead is not None else monitor(*c.split(u_mid))
+    if mu_ahead is not None:
+        mu_mid = mu_ahead.result()
+    elif costs is not None:
+        mu_mid = costs.timed("midpoint monitor", monitor, *c.split(u_mid))
+    else:
+        mu_mid = monitor(*c.split(u_mid))
     for kind in ("period-doubling", "neimark-sacker"):
         counts = [_outside(mu, kind) for mu in (before.multipliers, mu_mid, multipliers)]
         if counts[0] == counts[2] != counts[1]:

@@ -814,11 +814,14 @@ class HBProblem:
         return self.hb.multipliers(x, omega, p)
 
     @property
-    def concurrent_monitor(self) -> bool:
-        """Whether the multipliers may be computed on another thread while the Jacobian is (see
-        :mod:`modelgen.solvers.overlap`): they share no work with it, and the compiled kernel keeps no state
-        between calls and releases the GIL (CasADi's virtual machine is not asked from two threads)."""
+    def concurrent_calls(self) -> bool:
+        """Whether two threads may evaluate this problem at once (see :mod:`modelgen.solvers.overlap`): the
+        compiled kernel keeps no state between calls and releases the GIL (CasADi's virtual machine is not
+        asked from two threads)."""
         return self.hb.backend == "c"
+
+    #: the multipliers share no work with the Jacobian (a monodromy of their own): they may be computed beside it
+    independent_monitor = True
 
 
 class HBTwoParameter:

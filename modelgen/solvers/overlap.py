@@ -1,11 +1,11 @@
 """A second thread for the work of a continuation step that does not depend on the main thread's.
 
-Harmonic balance computes the multipliers of a point apart from its Jacobian (a monodromy matrix: compiled
-RK4 periods), so after a step's end point is corrected its multipliers, and those of the step's midpoint
-check, do not wait on the factors of its bordered Jacobian (LAPACK). The kernel and LAPACK release the GIL,
-so on a machine with a second core the multipliers are computed on a second thread while the main one
-factors (a three-planet set at H = 32: 20-25 % less time). What is handed over is a pure function of its
-arguments, so the branch is the same to the bit as the one traced on one thread (tested).
+A step's midpoint check needs the multipliers of the midpoint (a monodromy matrix: compiled RK4 periods),
+which do not wait on the factors of the step's end point; where the problem computes its multipliers apart
+from its Jacobian (harmonic balance: ``independent_monitor``), neither do the end point's own. The kernel
+and LAPACK release the GIL, so on a machine with a second core these multipliers are computed on a second
+thread while the main one corrects and factors. What is handed over is a pure function of its arguments, so
+the branch is the same to the bit as the one traced on one thread (tested).
 """
 
 from __future__ import annotations
@@ -26,11 +26,11 @@ def _cores() -> int:
 
 
 def available(problem, monitor) -> bool:
-    """Whether a branch of ``problem`` with this ``monitor`` may get a second thread: the problem computes its
-    multipliers apart from its Jacobian and may be evaluated from two threads at once
-    (``concurrent_monitor``), the machine has a second core, and the branch is traced on the main thread (a
-    continuation inside a Dask worker's thread shares the cores with the worker's other tasks)."""
-    return (monitor is not None and bool(getattr(problem, "concurrent_monitor", False)) and _cores() > 1
+    """Whether a branch of ``problem`` with this ``monitor`` may get a second thread: the problem may be
+    evaluated from two threads at once (``concurrent_calls``), the machine has a second core, and the branch
+    is traced on the main thread (a continuation inside a Dask worker's thread shares the cores with the
+    worker's other tasks)."""
+    return (monitor is not None and bool(getattr(problem, "concurrent_calls", False)) and _cores() > 1
             and threading.current_thread() is threading.main_thread())
 
 

@@ -130,7 +130,28 @@ class ShootingProblem:
         self.shooting, self.p, self.index = shooting, np.array(p, dtype=float), parameter_index
         self.direction = np.zeros(len(self.p))
         self.direction[0 if parameter_index is None else parameter_index] = 1.0
-        self._last = (None, None)
+        self._recent: tuple = ()  # up to two (key, evaluation) pairs, the newest first (see _keep)
+
+    @property
+    def concurrent_calls(self) -> bool:
+        """Whether two threads may evaluate this problem at once (see :mod:`modelgen.solvers.overlap`): the
+        compiled kernel keeps no state between calls and releases the GIL (CasADi's virtual machine is not
+        asked from two threads)."""
+        return self.shooting.backend == "c"
+
+    def forget(self) -> None:
+        """Drop the cached evaluations (keyed by (x, lam) alone: after a change of the other parameters)."""
+        self._recent = ()
+
+    def _cached(self, key):
+        for known, result in self._recent:  # one read: another thread may replace the tuple meanwhile
+            if known == key:
+                return result
+        return None
+
+    def _keep(self, key, result) -> None:
+        # two entries: a midpoint's evaluation on another thread does not push out the step's end point
+        self._recent = ((key, result),) + self._recent[:1]
 
     def _args(self, lam: float) -> np.ndarray:
         p = self.p.copy()
@@ -139,8 +160,9 @@ class ShootingProblem:
 
     def _evaluate(self, x, lam):
         key = (np.asarray(x, dtype=float).tobytes(), float(lam))
-        if self._last[0] == key:
-            return self._last[1]
+        cached = self._cached(key)
+        if cached is not None:
+            return cached
         p = self._args(lam)
         s, n, m = self.shooting, self.shooting.n_states, self.shooting.segments
         X = np.asarray(x, dtype=float).reshape(m, n)
@@ -158,14 +180,15 @@ class ShootingProblem:
             Jl[k * n:(k + 1) * n] = b
             monodromy = A @ monodromy
         result = (R, J, Jl, monodromy)
-        self._last = (key, result)
+        self._keep(key, result)
         return result
 
     def residual(self, x, lam):
         """R alone: the segments without their variational equations (a chord iteration needs no more)."""
         key = (np.asarray(x, dtype=float).tobytes(), float(lam))
-        if self._last[0] == key:
-            return self._last[1][0]
+        cached = self._cached(key)
+        if cached is not None:
+            return cached[0]
         p = self._args(lam)
         s, n, m = self.shooting, self.shooting.n_states, self.shooting.segments
         X = np.asarray(x, dtype=float).reshape(m, n)
@@ -214,7 +237,7 @@ class ShootingTwoParameter:
         for problem in (self._omega, self._q):
             if problem.p[0] != omega or problem.p[self.index] != q:
                 problem.p[0], problem.p[self.index] = omega, q
-                problem._last = (None, None)  # its cache is keyed by (x, lam) alone
+                problem.forget()
 
     def residual(self, x, omega, q):
         """The shooting residual at x, frequency omega and second parameter q."""
