@@ -515,7 +515,8 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
                     u_new, iterations = result
                     x_new, lam_new = c.split(u_new)
                     shortest = ds < 16 * settings.ds_min
-                    if not shortest and _refused_without_tangent(c, settings, points[-1], u, u_new, x_new, lam_new, h, t):
+                    if not shortest and \
+                            _refused_without_tangent(c, settings, points[-1], u, u_new, x_new, lam_new, h, t):
                         result = None  # no factors, no multipliers for a step refused on its end point alone
                         ds /= 2
                         continue
