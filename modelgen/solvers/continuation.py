@@ -456,6 +456,10 @@ def continue_branch(problem: Problem, x0: np.ndarray | None, lam0: float, settin
     goes on without ``monitor`` (a branch that will be traced again, say, whose
     stability is not wanted). The decision rests on the points kept alone, so a
     resumed branch drops the monitor where the uninterrupted one did.
+
+    A problem that says ``concurrent_calls`` may have ``monitor`` called on a second thread while its residual
+    and Jacobian are evaluated on this one (:mod:`modelgen.solvers.overlap`); the branch is the same as on one
+    thread.
     """
     if resume is not None and resume.status != "interrupted":
         return resume
