@@ -10,7 +10,7 @@ from modelgen import load_model
 from modelgen.analyses.hb import harmonic_balance, starting_guess
 from modelgen.analyses.shooting import shooting_for
 from modelgen.process.errors import SolveError
-from modelgen.solvers.accuracy import HBAccuracy, ShootingAccuracy
+from modelgen.solvers.accuracy import Accuracy, HBAccuracy, Remembered, ShootingAccuracy
 from modelgen.solvers.hb import HBProblem, basis
 from modelgen.solvers.shooting import ShootingProblem
 from modelgen.solvers.tolerance import check_tolerance, more_resolution
@@ -192,3 +192,18 @@ def test_a_tolerance_run_interrupted_in_either_try_resumes_to_the_uninterrupted_
         for a, b in zip(resumed.points, whole.points):
             assert np.array_equal(a.x, b.x) and a.stable == b.stable
         assert [e.omega for e in resumed.events] == [e.omega for e in whole.events]
+
+
+def test_a_remembered_estimate_is_computed_once_per_orbit_and_again_for_another():
+    asked = []
+
+    def estimate(x, omega, p):
+        asked.append((x.copy(), omega))
+        return Accuracy(float(np.sum(x)) * omega)
+
+    remembered = Remembered(estimate)
+    x, y = np.array([1.0, 2.0]), np.array([1.0, 2.0])
+    first = remembered(x, 2.0, None)
+    assert remembered(x, 2.0, None) is first and len(asked) == 1  # the same orbit: kept
+    assert remembered(y, 2.0, None).error == first.error and len(asked) == 2  # another array: estimated
+    assert remembered(x, 3.0, None).error == 9.0 and len(asked) == 3  # another frequency: estimated

@@ -14,7 +14,7 @@ from ..solvers.continuation import DEFAULT_DS_MAX, Branch, Settings, continue_br
 from ..solvers.hb import (HarmonicBalance, HBProblem, basis, build_harmonic_balance, derivative_matrix,
                           from_time_series)
 from ..numeric.kernel import BATCH_OUTPUTS
-from ..solvers.accuracy import HBAccuracy
+from ..solvers.accuracy import HBAccuracy, Remembered
 from ..solvers.tolerance import check_tolerance, more_resolution
 
 # the HB estimate falls about as H^-3 on a piecewise-linear contact force (measured on the seed model:
@@ -92,7 +92,7 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
     while True:
         hb = harmonic_balance(model, H, samples, nu, compiled, stability_method)
         problem = HBProblem(hb, p)
-        accuracy = HBAccuracy(hb)
+        accuracy = Remembered(HBAccuracy(hb))  # asked at every point by the watch, and by the packaging
         # a try that a finer one can follow goes on without stability from its first point beyond the
         # tolerance (its monodromies, midpoint tests and event locations would be thrown away)
         watched = watch and H < max_harmonics
@@ -137,7 +137,7 @@ def frequency_response(model: Model, omega_min: float, omega_max: float, harmoni
         H, samples = following, None
 
 
-def _kept_stability_beyond(branch: Branch, accuracy: HBAccuracy, tol: float, p: np.ndarray) -> bool:
+def _kept_stability_beyond(branch: Branch, accuracy, tol: float, p: np.ndarray) -> bool:
     """Whether a branch went on with stability past a point beyond the tolerance (a watched try drops it
     from there on): then it was traced with stability all the way."""
     for point, following in zip(branch.points, branch.points[1:]):

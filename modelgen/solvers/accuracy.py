@@ -94,6 +94,24 @@ class HBAccuracy:
         return Accuracy(error, residual, tail)
 
 
+class Remembered:
+    """An error estimate that keeps what it gave for each orbit, by the array of its unknowns and its frequency
+    (the parameters' other entries must not change between calls): a watched branch is estimated at every
+    point as it is traced, and again when it is packaged."""
+
+    def __init__(self, estimate):
+        self.estimate = estimate
+        self._known: dict[int, tuple] = {}  # id(x) -> (x, omega, Accuracy); x kept so that its id stays its own
+
+    def __call__(self, x, omega: float, p) -> Accuracy:
+        known = self._known.get(id(x))
+        if known is not None and known[0] is x and known[1] == omega:
+            return known[2]
+        result = self.estimate(x, omega, p)
+        self._known[id(x)] = (x, omega, result)
+        return result
+
+
 class ShootingAccuracy:
     """RK4 error of a shooting solution by step doubling over its nu periods (segments chained)."""
 
