@@ -49,9 +49,3 @@ class Overlap:
     def close(self) -> None:
         """Drop the jobs not started and wait for the running one."""
         self._pool.shutdown(wait=True, cancel_futures=True)
-
-    def __enter__(self) -> "Overlap":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
